@@ -1,0 +1,1 @@
+"""CLI subcommands; each module adds one parser (see ``handover_sim.cli``)."""

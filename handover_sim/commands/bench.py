@@ -1,0 +1,27 @@
+"""``handover-sim bench TARGET``: benchmarks that print their own figures.
+
+Each target maps to ``module:function``; the function takes the parsed namespace and
+returns an exit code. Ratios are measured side by side in one run (noisy machines).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+#: Benchmark name → (help, "module:function").
+TARGETS: dict[str, tuple[str, str]] = {
+    "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.robot_bench:run"),
+}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
+    parser.add_argument("target", choices=sorted(TARGETS), help="what to benchmark")
+    parser.add_argument("--seconds", type=float, default=None, help="simulated seconds per measurement")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    module, function = TARGETS[args.target][1].split(":")
+    return getattr(importlib.import_module(module), function)(args)

@@ -1,0 +1,66 @@
+"""Parameters of the compliant Cartesian controller (DESIGN §2, paper eqs.
+(reference-dynamics), (velocity-dynamics), (robot-dynamics)).
+
+Shared by the robot controller, which executes them, and the active-sensing planner,
+which predicts them, so both always use the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from handover_sim.errors import ConfigError
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerConfig:
+    """Gains of ṙ = α(r_d − r), u = k(r − q) clipped to v_max, F = Λ D (u − v)."""
+
+    #: Cutoff of the reference low-pass filter (Hz); paper: 10 Hz, α = 2π·f_c.
+    reference_cutoff_hz: float = 10.0
+    #: Gain k of the raw desired velocity u_raw = k (r − q) (1/s); paper silent,
+    #: DESIGN start 8 1/s: a 2 cm probe saturates at v_max = 0.1 m/s after ~1 cm.
+    position_gain_per_s: float = 8.0
+    #: Velocity bound v_max (m/s); paper silent, DESIGN start 0.1 m/s.
+    max_velocity_mps: float = 0.1
+    #: Diagonal velocity damping D of the translational loop (1/s); paper silent,
+    #: DESIGN start 30 1/s: velocity tracking time constant 33 ms, well inside the
+    #: 0.25 s planning horizon.
+    velocity_damping_per_s: float = 30.0
+    #: Orientation stiffness of the PD that holds the initial gripper orientation,
+    #: as an angular natural frequency (rad/s) applied through the rotational
+    #: operational-space inertia; 30 rad/s ≈ 5 Hz, stiff against probing torques.
+    orientation_frequency_rad_s: float = 30.0
+    #: Orientation damping ratio (1 = critical).
+    orientation_damping_ratio: float = 1.0
+    #: Nullspace posture stiffness (N·m/rad) pulling toward the start posture.
+    nullspace_stiffness_nm_per_rad: float = 10.0
+    #: Nullspace posture damping (N·m·s/rad).
+    nullspace_damping_nms_per_rad: float = 2.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"must be a positive finite number, got {value!r}", field=f.name)
+
+    @property
+    def alpha_per_s(self) -> float:
+        """Reference filter rate α = 2π f_c (1/s)."""
+        return 2.0 * math.pi * self.reference_cutoff_hz
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], *, file: str | None = None) -> "ControllerConfig":
+        """Build from a TOML table, naming the file and field on bad input."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(
+                f"unknown controller field(s) {unknown}; allowed: {sorted(known)}", file=file, entry="controller"
+            )
+        try:
+            return cls(**dict(data))
+        except ConfigError as err:
+            raise ConfigError(str(err).split(": ", 1)[-1], file=file, entry="controller", field=err.field) from None
