@@ -1,0 +1,126 @@
+"""The robot as a trial drives it: arm state, controller, gripper and sensing on one
+compiled scene, stepped at the physics rate (1 kHz).
+
+One step, split so the human and the policy act on the state at the step's start:
+    begin_step()  mj_step1: kinematics, M factorisation → ArmState
+    (policy sets r_d from the last observation; human sets its actuators)
+    end_step()    controller + gripper torques, mj_step2 (forces, F/T sensor,
+                  integration), then the observer with the F/T reading
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from handover_sim.controller import CartesianController, Gripper
+from handover_sim.controller_config import ControllerConfig
+from handover_sim.observation import Observation
+from handover_sim.robot import ArmState, RobotIndex
+from handover_sim.sensing import (
+    ForceTorqueSensor,
+    HandCamera,
+    LoadMeter,
+    MomentumObserver,
+    SensingConfig,
+    gripper_com_offset,
+)
+
+
+class RobotRig:
+    """FR3 + F/T + hand on a compiled scene: control, sensing, observation."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        *,
+        controller: ControllerConfig | None = None,
+        sensing: SensingConfig | None = None,
+        rng: np.random.Generator,
+    ) -> None:
+        self.model = model
+        self.data = data
+        self.index = RobotIndex.from_model(model)
+        self.sensing = sensing or SensingConfig()
+        self.dt = float(model.opt.timestep)
+        self.state = ArmState(model, self.index)
+        self.controller = CartesianController(model, self.index, controller or ControllerConfig())
+        self.gripper = Gripper(model, self.index)
+        self.ft = ForceTorqueSensor(self.index, self.sensing, rng, self.dt)
+        self.observer = MomentumObserver(self.sensing.observer_gain_per_s, self.dt)
+        self.camera = HandCamera(self.sensing, rng)
+        self.load_n = 0.0
+        self._observing = False
+        #: Latest F/T force on the gripper, world frame (N).
+        self.ft_force_world = np.zeros(3)
+
+    # --- setup -----------------------------------------------------------------------
+    def set_posture(self, arm_qpos: np.ndarray) -> None:
+        """Put the arm at a posture at rest and hold it there."""
+        self.data.qpos[self.index.qpos] = arm_qpos
+        self.data.qvel[self.index.dof] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.state.refresh(self.data)
+        self.controller.reset(self.state, load_n=self.load_n)
+
+    def hold_and_measure_load(self, duration_s: float | None = None) -> float:
+        """Hold still and measure the load L with the F/T sensor (paper: the robot
+        measures the object's weight at the start); then start the observer."""
+        duration_s = self.sensing.load_window_s if duration_s is None else duration_s
+        meter = LoadMeter(self.index.gripper_mass_kg)
+        for _ in range(max(1, round(duration_s / self.dt))):
+            self.begin_step()
+            self.end_step()
+            meter.add(self.ft_force_world)
+        self.load_n = meter.load_n
+        self.controller.load_n = self.load_n
+        self.start_observer()
+        return self.load_n
+
+    def start_observer(self) -> None:
+        """(Re)start the momentum observer from the current state."""
+        self.begin_step()
+        offset = gripper_com_offset(self.model, self.data, self.index)
+        self.observer.reset(self.index.gripper_mass_kg, self.load_n, offset, self.state)
+        self._observing = True
+        self.end_step()
+
+    # --- the loop --------------------------------------------------------------------
+    def begin_step(self) -> ArmState:
+        mujoco.mj_step1(self.model, self.data)
+        self.state.update(self.data)
+        return self.state
+
+    def end_step(self) -> None:
+        self.controller.apply(self.state, self.data)
+        self.gripper.apply(self.data)
+        mujoco.mj_step2(self.model, self.data)
+        self.ft_force_world[:] = self.ft.force_world(self.data)
+        if self._observing:
+            self.observer.update(self.state, self.ft_force_world)
+
+    def step(self) -> None:
+        """One step with no human or policy in between."""
+        self.begin_step()
+        self.end_step()
+
+    # --- what the policy sees --------------------------------------------------------
+    @property
+    def interaction_force(self) -> np.ndarray:
+        """Observer estimate f of the external force on gripper + object (N, world)."""
+        return self.observer.force
+
+    def observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
+        state = self.state
+        return Observation(
+            time_s=time_s,
+            position_m=state.position.copy(),
+            velocity_mps=state.velocity.copy(),
+            reference_m=self.controller.reference.copy(),
+            desired_velocity_mps=self.controller.desired_velocity.copy(),
+            force_n=self.observer.force.copy(),
+            load_n=self.load_n,
+            hand_position_m=np.array(hand_position_m, dtype=float),
+            operational_mass_kg=state.lambda_t.copy(),
+        )

@@ -1,0 +1,205 @@
+"""The FR3 + wrist F/T + Franka Hand model: loading, named indices, and the arm state
+read once per control step (shared by the controller and the observer).
+
+Frames: world = robot base frame, z up. Units: m, s, kg, N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from handover_sim import paths
+from handover_sim.errors import ModelError
+
+ARM_JOINTS: tuple[str, ...] = tuple(f"fr3_joint{i}" for i in range(1, 8))
+ARM_ACTUATORS: tuple[str, ...] = tuple(f"fr3_torque{i}" for i in range(1, 8))
+FINGER_JOINTS: tuple[str, str] = ("finger_joint1", "finger_joint2")
+GRIPPER_ACTUATOR = "gripper"
+TCP_SITE = "tcp"
+FLANGE_SITE = "flange"
+FT_SITE = "ft_site"
+FT_FORCE_SENSOR = "ft_force"
+FT_TORQUE_SENSOR = "ft_torque"
+#: Body whose subtree the F/T sensor weighs (plate + hand + fingers).
+FT_BODY = "ft_plate"
+GRIPPER_GEOMS: tuple[str, ...] = ("left_pad", "right_pad", "left_finger_collision", "right_finger_collision")
+
+#: The FR3 home posture (rad), reference table.
+HOME_QPOS = np.array([0.0, 0.0, 0.0, -np.pi / 2, 0.0, np.pi / 2, -np.pi / 4])
+#: Finger travel per finger (m): 0 closed … 0.04 open.
+FINGER_OPEN_M = 0.04
+GRAVITY = 9.81
+
+
+def load_model(path: str | Path | None = None) -> mujoco.MjModel:
+    """Compile an MJCF file, turning MuJoCo's parse errors into a `ModelError` naming it."""
+    path = Path(path) if path is not None else paths.scene_mjcf()
+    if not path.is_file():
+        raise ModelError(f"{path}: MJCF file not found")
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as err:
+        raise ModelError(f"{path}: cannot compile MJCF: {err}") from None
+
+
+def _require(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    index = mujoco.mj_name2id(model, kind, name)
+    if index < 0:
+        label = kind.name.removeprefix("mjOBJ_").lower()
+        count = {
+            mujoco.mjtObj.mjOBJ_SITE: model.nsite,
+            mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
+            mujoco.mjtObj.mjOBJ_BODY: model.nbody,
+            mujoco.mjtObj.mjOBJ_ACTUATOR: model.nu,
+            mujoco.mjtObj.mjOBJ_SENSOR: model.nsensor,
+            mujoco.mjtObj.mjOBJ_GEOM: model.ngeom,
+        }.get(kind, 0)
+        names = [mujoco.mj_id2name(model, kind, i) for i in range(count)]
+        valid = ", ".join(sorted(n for n in names if n))
+        raise ModelError(f"unknown {label} '{name}' in the model; known: {valid}")
+    return index
+
+
+def site_id(model: mujoco.MjModel, name: str) -> int:
+    """Index of a named site, or a `ModelError` listing the model's sites."""
+    return _require(model, mujoco.mjtObj.mjOBJ_SITE, name)
+
+
+def body_id(model: mujoco.MjModel, name: str) -> int:
+    """Index of a named body, or a `ModelError` listing the model's bodies."""
+    return _require(model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+
+def geom_id(model: mujoco.MjModel, name: str) -> int:
+    """Index of a named geom, or a `ModelError` listing the model's geoms."""
+    return _require(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+
+@dataclass(frozen=True)
+class RobotIndex:
+    """Addresses of the robot's named elements in one compiled model."""
+
+    qpos: np.ndarray
+    dof: np.ndarray
+    actuators: np.ndarray
+    gripper_actuator: int
+    finger_qpos: np.ndarray
+    tcp_site: int
+    flange_site: int
+    ft_site: int
+    ft_force: slice
+    ft_torque: slice
+    ft_body: int
+    #: Mass weighed by the F/T sensor without a payload (kg): plate + hand + fingers.
+    gripper_mass_kg: float
+    gripper_geoms: frozenset[int]
+
+    @classmethod
+    def from_model(cls, model: mujoco.MjModel, *, tcp_site: str = TCP_SITE) -> "RobotIndex":
+        joints = [_require(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in ARM_JOINTS]
+        fingers = [_require(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in FINGER_JOINTS]
+        force = _require(model, mujoco.mjtObj.mjOBJ_SENSOR, FT_FORCE_SENSOR)
+        torque = _require(model, mujoco.mjtObj.mjOBJ_SENSOR, FT_TORQUE_SENSOR)
+        ft_body = body_id(model, FT_BODY)
+        f_adr, t_adr = model.sensor_adr[force], model.sensor_adr[torque]
+        return cls(
+            qpos=np.array([model.jnt_qposadr[j] for j in joints]),
+            dof=np.array([model.jnt_dofadr[j] for j in joints]),
+            actuators=np.array([_require(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in ARM_ACTUATORS]),
+            gripper_actuator=_require(model, mujoco.mjtObj.mjOBJ_ACTUATOR, GRIPPER_ACTUATOR),
+            finger_qpos=np.array([model.jnt_qposadr[j] for j in fingers]),
+            tcp_site=site_id(model, tcp_site),
+            flange_site=site_id(model, FLANGE_SITE),
+            ft_site=site_id(model, FT_SITE),
+            ft_force=slice(f_adr, f_adr + 3),
+            ft_torque=slice(t_adr, t_adr + 3),
+            ft_body=ft_body,
+            gripper_mass_kg=float(model.body_subtreemass[ft_body]),
+            gripper_geoms=frozenset(geom_id(model, g) for g in GRIPPER_GEOMS),
+        )
+
+
+class ArmState:
+    """Kinematics and dynamics at the TCP for one step, computed once and shared.
+
+    Fills preallocated buffers so the 1 kHz loop does not allocate. Positions, the
+    Jacobian and velocities are refreshed every step; the operational-space inertia
+    and the nullspace projector every `dynamics_period` steps (they change with the
+    configuration only, which moves < 1 mm in 5 ms at v_max = 0.1 m/s).
+    Call `update` after `mj_step1`.
+    """
+
+    def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, dynamics_period: int = 5) -> None:
+        self.model = model
+        self.index = index
+        nv = model.nv
+        dof = index.dof
+        if not np.array_equal(dof, np.arange(dof[0], dof[0] + 7)):
+            raise ModelError("the arm joints' dofs must be contiguous")
+        self._dofs = slice(int(dof[0]), int(dof[0]) + 7)
+        self._qpos = slice(int(index.qpos[0]), int(index.qpos[0]) + 7)
+        self._jac_full = np.zeros((6, nv))
+        self._jacp = self._jac_full[:3]
+        self._jacr = self._jac_full[3:]
+        self._minv_jt = np.zeros((6, nv))
+        self.dynamics_period = dynamics_period
+        self._countdown = 0
+        #: TCP position (3,) and rotation matrix (3×3), world frame.
+        self.position = np.zeros(3)
+        self.rotation = np.eye(3)
+        #: TCP linear and angular velocity, world frame.
+        self.velocity = np.zeros(3)
+        self.angular_velocity = np.zeros(3)
+        #: Arm joint positions and velocities (7,).
+        self.qpos = np.zeros(7)
+        self.qvel = np.zeros(7)
+        #: 6×7 TCP Jacobian (linear rows first) over the arm joints.
+        self.jacobian = np.zeros((6, 7))
+        #: 6×6 operational-space inertia Λ₆ = (J M⁻¹ Jᵀ)⁻¹ and its translational
+        #: 3×3 counterpart Λ_t = (J_p M⁻¹ J_pᵀ)⁻¹ (the paper's M in eq. robot-dynamics).
+        self.lambda6 = np.eye(6)
+        self.lambda_t = np.eye(3)
+        #: Nullspace projector transpose Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ₆ (7×7).
+        self.nullspace = np.eye(7)
+
+    def update(self, data: mujoco.MjData) -> None:
+        self.qpos[:] = data.qpos[self._qpos]
+        self.qvel[:] = data.qvel[self._dofs]
+        idx = self.index
+        self.position[:] = data.site_xpos[idx.tcp_site]
+        self.rotation[:] = data.site_xmat[idx.tcp_site].reshape(3, 3)
+        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, idx.tcp_site)
+        self.jacobian[:] = self._jac_full[:, self._dofs]
+        twist = self.jacobian @ self.qvel
+        self.velocity[:] = twist[:3]
+        self.angular_velocity[:] = twist[3:]
+        if self._countdown == 0:
+            self._update_dynamics(data)
+            self._countdown = self.dynamics_period
+        self._countdown -= 1
+
+    def refresh(self, data: mujoco.MjData) -> None:
+        """Recompute everything now, including the dynamics (e.g. after a reset)."""
+        self._countdown = 0
+        self.update(data)
+
+    def _update_dynamics(self, data: mujoco.MjData) -> None:
+        # Only the arm joints move the TCP: keep the arm columns, zero the rest.
+        jac = self._jac_full
+        jac[:, : self._dofs.start] = 0.0
+        jac[:, self._dofs.stop :] = 0.0
+        mujoco.mj_solveM(self.model, data, self._minv_jt, jac)
+        minv_jt = self._minv_jt[:, self._dofs].T
+        a = self.jacobian @ minv_jt
+        self.lambda6[:] = np.linalg.inv(a)
+        self.lambda_t[:] = np.linalg.inv(a[:3, :3])
+        self.nullspace[:] = np.eye(7) - self.jacobian.T @ (self.lambda6 @ minv_jt.T)
+
+
+def finger_opening(data: mujoco.MjData, index: RobotIndex) -> float:
+    """Current opening between the pads (m), 0 … 0.08."""
+    return float(data.qpos[index.finger_qpos].sum())
