@@ -1,0 +1,32 @@
+"""The object library: catalogue, geometry and mass properties, MuJoCo bodies."""
+
+from handover_sim.objects.catalog import (
+    ContactSpec,
+    GraspSpec,
+    HumanGraspSpec,
+    ObjectSpec,
+    PartSpec,
+    get_object,
+    load_catalog,
+)
+
+__all__ = [
+    "ContactSpec",
+    "GraspSpec",
+    "HumanGraspSpec",
+    "ObjectSpec",
+    "PartSpec",
+    "add_object_body",
+    "get_object",
+    "load_catalog",
+    "object_spec",
+]
+
+
+def __getattr__(name: str):
+    # mjcf imports mujoco: loaded on first use so catalogue-only users stay light.
+    if name in ("add_object_body", "object_spec"):
+        from handover_sim.objects import mjcf
+
+        return getattr(mjcf, name)
+    raise AttributeError(f"module 'handover_sim.objects' has no attribute {name!r}")
