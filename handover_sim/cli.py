@@ -45,6 +45,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # dm_control announces its OpenGL backend at import; rendering is not used here.
+    logging.getLogger("absl").setLevel(logging.WARNING)
     try:
         return int(args.func(args) or 0)
     except HandoverSimError as err:

@@ -16,7 +16,8 @@ import numpy as np
 from handover_sim.controller import CartesianController, Gripper
 from handover_sim.controller_config import ControllerConfig
 from handover_sim.observation import Observation
-from handover_sim.robot import ArmState, RobotIndex
+from handover_sim.robot import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
+from handover_sim.scene import place_in_hand
 from handover_sim.sensing import (
     ForceTorqueSensor,
     HandCamera,
@@ -64,17 +65,32 @@ class RobotRig:
         self.state.refresh(self.data)
         self.controller.reset(self.state, load_n=self.load_n)
 
-    def hold_and_measure_load(self, duration_s: float | None = None) -> float:
+    def grasp(self, body: str, *, tcp_in_object_m: np.ndarray, width_m: float, settle_s: float = 0.5) -> None:
+        """Spawn a free body in the open hand at its grasp point, close the fingers on
+        it and let the grasp settle, the arm holding still (trial start)."""
+        place_in_hand(self.model, self.data, body=body, tcp_in_object_m=tcp_in_object_m,
+                      tcp_position=self.state.position)
+        self.gripper.set_opening(self.data, min(width_m + 0.002, 2 * FINGER_OPEN_M))
+        self.gripper.close()
+        mujoco.mj_forward(self.model, self.data)
+        for _ in range(round(settle_s / self.dt)):
+            self.step()
+
+    def hold_and_measure_load(self, duration_s: float | None = None, settle_s: float = 0.6) -> float:
         """Hold still and measure the load L with the F/T sensor (paper: the robot
-        measures the object's weight at the start); then start the observer."""
+        measures the object's weight at the start), add it to the gravity
+        compensation, let the arm settle back (time constant 1/k), then start the
+        observer."""
         duration_s = self.sensing.load_window_s if duration_s is None else duration_s
         meter = LoadMeter(self.index.gripper_mass_kg)
         for _ in range(max(1, round(duration_s / self.dt))):
-            self.begin_step()
-            self.end_step()
+            self.step()
             meter.add(self.ft_force_world)
         self.load_n = meter.load_n
         self.controller.load_n = self.load_n
+        self.state.payload_mass_kg = max(self.load_n, 0.0) / GRAVITY
+        for _ in range(round(settle_s / self.dt)):
+            self.step()
         self.start_observer()
         return self.load_n
 

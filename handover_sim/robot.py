@@ -160,11 +160,15 @@ class ArmState:
         #: 6×7 TCP Jacobian (linear rows first) over the arm joints.
         self.jacobian = np.zeros((6, 7))
         #: 6×6 operational-space inertia Λ₆ = (J M⁻¹ Jᵀ)⁻¹ and its translational
-        #: 3×3 counterpart Λ_t = (J_p M⁻¹ J_pᵀ)⁻¹ (the paper's M in eq. robot-dynamics).
+        #: 3×3 counterpart Λ_t = (J_p M⁻¹ J_pᵀ)⁻¹ (the paper's M in eq. robot-dynamics),
+        #: both with the held object's mass added.
         self.lambda6 = np.eye(6)
         self.lambda_t = np.eye(3)
         #: Nullspace projector transpose Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ₆ (7×7).
         self.nullspace = np.eye(7)
+        #: Mass of the held object (kg, from the measured load L/g), taken as a point
+        #: mass at the TCP: it adds m to Λ's translational block.
+        self.payload_mass_kg = 0.0
 
     def update(self, data: mujoco.MjData) -> None:
         self.qpos[:] = data.qpos[self._qpos]
@@ -196,8 +200,12 @@ class ArmState:
         minv_jt = self._minv_jt[:, self._dofs].T
         a = self.jacobian @ minv_jt
         self.lambda6[:] = np.linalg.inv(a)
-        self.lambda_t[:] = np.linalg.inv(a[:3, :3])
         self.nullspace[:] = np.eye(7) - self.jacobian.T @ (self.lambda6 @ minv_jt.T)
+        self.lambda_t[:] = np.linalg.inv(a[:3, :3])
+        payload = self.payload_mass_kg
+        for i in range(3):
+            self.lambda6[i, i] += payload
+            self.lambda_t[i, i] += payload
 
 
 def finger_opening(data: mujoco.MjData, index: RobotIndex) -> float:
