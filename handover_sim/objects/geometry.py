@@ -50,10 +50,14 @@ def part_mesh(part: PartSpec, sections: int = 64) -> trimesh.Trimesh:
     transform[:3, 3] = part.pos_m
     if part.type == "box":
         mesh = trimesh.creation.box(extents=part.size_m)
-    elif part.type == "cylinder":
-        mesh = trimesh.creation.cylinder(radius=part.radius_m, height=part.length_m, sections=sections)
-    elif part.type == "capsule":
-        mesh = trimesh.creation.capsule(height=part.length_m, radius=part.radius_m, count=[sections, sections])
+    elif part.type in ("cylinder", "capsule"):
+        # built at unit radius, then scaled: trimesh merges the near-pole vertices of a
+        # millimetre-sized capsule at creation, which leaves holes
+        if part.type == "cylinder":
+            mesh = trimesh.creation.cylinder(radius=1.0, height=part.length_m / part.radius_m, sections=sections)
+        else:
+            mesh = trimesh.creation.capsule(height=part.length_m / part.radius_m, radius=1.0, count=[sections, sections])
+        mesh.apply_scale(part.radius_m)
     elif part.type == "ellipsoid":
         mesh = trimesh.creation.icosphere(subdivisions=_ELLIPSOID_SUBDIVISIONS)
         mesh.apply_scale(part.radii_m)
