@@ -91,13 +91,15 @@ def test_bad_user_file_is_a_clear_error_not_a_traceback(user_file, capsys):
 
 
 def test_check_reports_an_unavailable_robot_hook_clearly(monkeypatch, capsys):
+    message = "robot hold check needs handover_sim.robot"
+
     def unavailable(names):
-        raise NotImplementedError(hold_check.UNAVAILABLE)
+        raise NotImplementedError(message)
 
     monkeypatch.setattr(hold_check, "run_hold_checks", unavailable)
     assert main(["objects", "--check", "drink_can"]) == 2
     err = capsys.readouterr().err
-    assert hold_check.UNAVAILABLE in err and "Traceback" not in err
+    assert message in err and "Traceback" not in err
 
 
 def test_check_rejects_an_unknown_name_before_simulating(capsys):

@@ -140,3 +140,46 @@ def test_a_users_object_file_builds_a_body(write_toml):
     obj = get_object(str(write_toml(MINIMAL_OBJECT)))
     model = object_spec(obj).compile()
     assert [model.geom(i).name for i in range(model.ngeom)] == ["floor", "object_lower", "object_upper", "object_visual"]
+
+
+def test_mesh_part_sits_where_its_vertices_say(write_toml):
+    """A convex-hull part (a wedge) keeps its place: MuJoCo re-centres mesh assets internally."""
+    path = write_toml("""
+        [[object]]
+        name = "wedge"
+        source = "test"
+        weight_class = "light"
+        mass_kg = 0.08
+        size_m = [0.04, 0.06, 0.05]
+        friction = 0.5
+        [object.grasp]
+        width_m = 0.04
+        z_min_m = 0.005
+        z_max_m = 0.02
+        tcp_in_object_m = [0.01, 0.0, 0.01]
+        approach = "-y"
+        [object.human_grasp]
+        z_m = [0.0, 0.05]
+        [[object.part]]
+        name = "wedge"
+        type = "mesh"
+        vertices_m = [[-0.01, -0.03, 0.0], [0.03, -0.03, 0.0], [-0.01, 0.03, 0.0],
+                      [0.03, 0.03, 0.0], [-0.01, -0.03, 0.05], [-0.01, 0.03, 0.05]]
+        mass_fraction = 1.0
+    """)
+    obj = get_object(str(path))
+    # triangle (-0.01, 0), (0.03, 0), (-0.01, 0.05) in x-z extruded along y: centroid of the triangle
+    np.testing.assert_allclose(obj.com_m, [(-0.01 + 0.03 - 0.01) / 3, 0.0, 0.05 / 3], atol=1e-9)
+    model = object_spec(obj).compile()
+    data = mujoco.MjData(model)
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert _warnings(data) == {}
+    geom = model.geom("object_wedge")
+    world = model.mesh_vert[model.mesh_vertadr[geom.dataid[0]] : model.mesh_vertadr[geom.dataid[0]] + model.mesh_vertnum[geom.dataid[0]]]
+    world = world @ data.geom_xmat[geom.id].reshape(3, 3).T + data.geom_xpos[geom.id]
+    body = model.body("object").id
+    local = (world - data.xpos[body]) @ data.xmat[body].reshape(3, 3)
+    np.testing.assert_allclose(local.min(axis=0), [-0.01, -0.03, 0.0], atol=1e-6)
+    np.testing.assert_allclose(local.max(axis=0), [0.03, 0.03, 0.05], atol=1e-6)
+    assert abs(data.qpos[2]) < 0.0005 and np.linalg.norm(data.qvel) < REST_SPEED
