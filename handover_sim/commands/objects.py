@@ -93,8 +93,10 @@ def _table(objects) -> str:
 
 
 def _check(names: list[str]) -> int:
-    from handover_sim.objects.hold_check import run_hold_checks
-
+    try:
+        from handover_sim.objects.hold_check import run_hold_checks
+    except ImportError as err:  # the robot modules it needs are missing or broken
+        raise ConfigError(f"hold check unavailable: cannot import it ({err})") from None
     try:
         results = run_hold_checks(names)
     except NotImplementedError as err:
