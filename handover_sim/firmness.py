@@ -82,9 +82,6 @@ class TargetFeasibility:
     #: Signed decision margin (N): ≥ 0 iff feasible.
     margin_n: float
 
-    def __bool__(self) -> bool:
-        return self.feasible
-
 
 @dataclass(frozen=True, kw_only=True)
 class FirmnessResult:
@@ -94,9 +91,6 @@ class FirmnessResult:
     firm: bool
     #: Per-target outcome, in the order {0.5 L, 0.5, −0.5} N.
     targets: tuple[TargetFeasibility, ...]
-
-    def __bool__(self) -> bool:
-        return self.firm
 
 
 @functools.lru_cache(maxsize=32)
@@ -115,9 +109,11 @@ def confidence_ellipsoid_matrix(cov: np.ndarray, confidence: float) -> np.ndarra
     return (vecs * np.sqrt(np.maximum(vals, 0.0) * chi2_quantile(confidence))) @ vecs.T
 
 
-def target_forces(load_n: float) -> tuple[float, float, float]:
+def target_forces(
+    load_n: float, load_fraction: float = LOAD_FRACTION, opposing_force_n: float = OPPOSING_FORCE_N
+) -> tuple[float, float, float]:
     """The paper's minimal target set {0.5 L, 0.5, −0.5} (N)."""
-    return (LOAD_FRACTION * load_n, OPPOSING_FORCE_N, -OPPOSING_FORCE_N)
+    return (load_fraction * load_n, opposing_force_n, -opposing_force_n)
 
 
 def c_feasible(
@@ -148,17 +144,21 @@ def is_firm_grasp(
     v_max: float,
     confidence: float = 0.99,
     solver: Solver = "closed_form",
+    *,
+    load_fraction: float = LOAD_FRACTION,
+    opposing_force_n: float = OPPOSING_FORCE_N,
 ) -> FirmnessResult:
     """Firm grasp: every target in {0.5 L, 0.5, −0.5} N is c-feasible (paper section
     "Firm Grasp as Feasibility of Desired Outputs"); ``load`` is L (N)."""
+    targets = target_forces(float(load), load_fraction, opposing_force_n)
     if solver == "closed_form":
         m0, m1 = float(mean[0]), float(mean[1])
         s00, s11 = float(cov[0][0]), float(cov[1][1])
         chi2 = chi2_quantile(confidence)
         vm = float(v_max)
-        results = tuple(_closed_form(m0, m1, s00, s11, t, vm, chi2) for t in target_forces(float(load)))
+        results = tuple(_closed_form(m0, m1, s00, s11, t, vm, chi2) for t in targets)
     else:
-        results = tuple(c_feasible(mean, cov, t, v_max, confidence, solver) for t in target_forces(float(load)))
+        results = tuple(c_feasible(mean, cov, t, v_max, confidence, solver) for t in targets)
     return FirmnessResult(firm=all(r.feasible for r in results), targets=results)
 
 

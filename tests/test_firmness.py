@@ -132,7 +132,7 @@ def test_touch_from_below_is_not_firm():
 def test_bidirectional_resistance_is_firm():
     """Resists both directions well beyond 0.5 L and 0.5 N at v_max: firm."""
     result = firm([-40.0, -40.0], np.diag([1.0, 1.0]))
-    assert result.firm and bool(result)
+    assert result.firm
     assert [t.partition for t in result.targets] == ["-", "-", "+"]
     assert result.targets[0].margin_n == pytest.approx(4.0 - np.sqrt(chi2_quantile(C)) * 0.1 - 2.5)
 

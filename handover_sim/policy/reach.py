@@ -1,0 +1,53 @@
+"""Reaching with vision and holding on contact, shared by all three methods.
+
+Paper (section "Deciding Informative Motion" and "Baselines"): with no contact
+(‖f‖ < 0.5 N) the gripper is guided to the camera's hand estimate, r_d = p; the
+baselines, once contact is detected, set the current position q as r_d.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from handover_sim.observation import Observation
+from handover_sim.policy.base import contact_detected
+
+__all__ = ["ContactHold", "vision_target"]
+
+HoldMode = Literal["latch", "follow"]
+
+
+def vision_target(obs: Observation, current: np.ndarray) -> np.ndarray:
+    """r_d = p, or the current target while the camera has no (finite) estimate."""
+    p = obs.hand_position_m
+    return np.array(p, dtype=float) if np.all(np.isfinite(p)) else current
+
+
+class ContactHold:
+    """The baselines' reference: r_d = p without contact; on contact r_d = q.
+
+    ``hold="latch"`` keeps the q of the first contact step for the whole contact episode
+    (the robot holds its pose against the human, as a giver does); ``"follow"`` re-reads
+    q at every decision step, so the reference yields to the human's push.
+    """
+
+    def __init__(self, contact_threshold_n: float, hold: HoldMode) -> None:
+        self.contact_threshold_n = contact_threshold_n
+        self.hold = hold
+        self.target = np.zeros(3)
+        self.in_contact = False
+
+    def reset(self, obs: Observation) -> None:
+        self.target = np.array(obs.position_m, dtype=float)
+        self.in_contact = False
+
+    def update(self, obs: Observation) -> np.ndarray:
+        contact = contact_detected(obs.force_n, self.contact_threshold_n)
+        if not contact:
+            self.target = vision_target(obs, self.target)
+        elif self.hold == "follow" or not self.in_contact:
+            self.target = np.array(obs.position_m, dtype=float)
+        self.in_contact = contact
+        return self.target

@@ -1,0 +1,46 @@
+"""Policy registry: a plain dict of name → policy class.
+
+The three built-in methods are listed explicitly in ``_builtins``; nothing registers
+itself on import. Users add their own with ``register`` or name a class directly as
+``module:Class`` (see ``handover_sim.policy.loading``).
+"""
+
+from __future__ import annotations
+
+from handover_sim.errors import ConfigError
+from handover_sim.policy.base import Policy
+
+__all__ = ["get", "names", "register"]
+
+
+def _builtins() -> dict[str, type[Policy]]:
+    from handover_sim.policy.active_sensing import ActiveSensing
+    from handover_sim.policy.force_thr import ForceThr
+    from handover_sim.policy.weight_thr import WeightThr
+
+    return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "weight_thr": WeightThr}
+
+
+_REGISTRY: dict[str, type[Policy]] = _builtins()
+
+
+def register(name: str, policy_class: type[Policy], *, replace: bool = False) -> None:
+    """Make ``policy_class`` available as ``name`` (TOML ``method = name``, CLI names)."""
+    if not (isinstance(policy_class, type) and issubclass(policy_class, Policy)):
+        raise TypeError(f"{policy_class!r} is not a Policy subclass")
+    if name in _REGISTRY and not replace and _REGISTRY[name] is not policy_class:
+        raise ConfigError(f"policy {name!r} is already registered ({_REGISTRY[name].__qualname__})")
+    _REGISTRY[name] = policy_class
+
+
+def get(name: str) -> type[Policy]:
+    """The policy class registered as ``name``; unknown names list the valid ones."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ConfigError(f"unknown policy {name!r}; registered: {list(names())}") from None
+
+
+def names() -> tuple[str, ...]:
+    """Registered policy names, sorted."""
+    return tuple(sorted(_REGISTRY))
