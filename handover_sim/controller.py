@@ -125,6 +125,13 @@ class Gripper:
         """Squeeze: drive the target to fully closed; the force limit sets the grip."""
         self.goal = 0.0
 
+    def grasp(self, width_m: float) -> None:
+        """Grasp an object of known width (the Franka grasp action): the servo target
+        jumps 5 mm inside the object, where the 140 N tendon force limit is already
+        reached (kp · 4 mm), so the full grasp force acts from the first step."""
+        self.command = max(width_m / 2.0 - 0.005, 0.0)
+        self.goal = 0.0
+
     def open(self, data: mujoco.MjData) -> None:
         """Release: stop squeezing now, then open to 0.08 m."""
         self.command = float(data.qpos[self.index.finger_qpos].mean())

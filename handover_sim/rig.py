@@ -65,13 +65,18 @@ class RobotRig:
         self.state.refresh(self.data)
         self.controller.reset(self.state, load_n=self.load_n)
 
-    def grasp(self, body: str, *, tcp_in_object_m: np.ndarray, width_m: float, settle_s: float = 0.5) -> None:
-        """Spawn a free body in the open hand at its grasp point, close the fingers on
-        it and let the grasp settle, the arm holding still (trial start)."""
+    def grasp(
+        self, body: str, *, tcp_in_object_m: np.ndarray, width_m: float, rotation: np.ndarray | None = None,
+        settle_s: float = 0.5,
+    ) -> None:
+        """Spawn a free body in the open hand at its grasp point (object orientation
+        `rotation` in world, default: side grasp), close the fingers on it and let the
+        grasp settle, the arm holding still (trial start)."""
+        kwargs = {} if rotation is None else {"rotation": rotation}
         place_in_hand(self.model, self.data, body=body, tcp_in_object_m=tcp_in_object_m,
-                      tcp_position=self.state.position)
-        self.gripper.set_opening(self.data, min(width_m + 0.002, 2 * FINGER_OPEN_M))
-        self.gripper.close()
+                      tcp_position=self.state.position, **kwargs)
+        self.gripper.set_opening(self.data, min(width_m, 2 * FINGER_OPEN_M))
+        self.gripper.grasp(width_m)
         mujoco.mj_forward(self.model, self.data)
         for _ in range(round(settle_s / self.dt)):
             self.step()

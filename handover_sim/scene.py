@@ -12,11 +12,30 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.errors import ModelError
 
-#: Gripper orientation during handover: TCP z (approach) along world +x, fingers
-#: closing along world y, TCP x pointing down (columns = TCP axes in world).
-HANDOVER_TCP_ROTATION = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-#: Object orientation in the hand: object x (closing axis) = world y, object z = up.
-HANDOVER_OBJECT_ROTATION = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+#: Side grasp: TCP z (approach) along world +x (away from the robot), fingers closing
+#: along world y, TCP x pointing down (columns = TCP axes in world).
+SIDE_TCP_ROTATION = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+#: Top grasp: TCP z pointing down, fingers closing along world y.
+TOP_TCP_ROTATION = np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+#: The default handover orientation (most objects are grasped from the side).
+HANDOVER_TCP_ROTATION = SIDE_TCP_ROTATION
+
+#: Object orientations (columns = object axes in world), object z always up and the
+#: closing axis x along world y, for each side the gripper comes from (object frame):
+#: the hand sits on that side, so that side faces the robot (world −x).
+GRASP_OBJECT_ROTATIONS = {
+    "-y": np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),  # y_o = +x_w
+    "+y": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),  # y_o = −x_w
+    "+z": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),  # from above
+}
+GRASP_TCP_ROTATIONS = {"-y": SIDE_TCP_ROTATION, "+y": SIDE_TCP_ROTATION, "+z": TOP_TCP_ROTATION}
+
+
+def grasp_rotations(approach: str) -> tuple[np.ndarray, np.ndarray]:
+    """(TCP rotation, object rotation) in world for a grasp from side `approach`."""
+    if approach not in GRASP_OBJECT_ROTATIONS:
+        raise ModelError(f"no handover grasp from side '{approach}'; supported: {', '.join(GRASP_OBJECT_ROTATIONS)}")
+    return GRASP_TCP_ROTATIONS[approach], GRASP_OBJECT_ROTATIONS[approach]
 
 
 def scene_spec(path: str | Path | None = None) -> mujoco.MjSpec:
@@ -57,10 +76,10 @@ def add_test_payload(
 
 def place_in_hand(
     model: mujoco.MjModel, data: mujoco.MjData, *, body: str, tcp_in_object_m: np.ndarray,
-    tcp_position: np.ndarray,
+    tcp_position: np.ndarray, rotation: np.ndarray = GRASP_OBJECT_ROTATIONS["+y"],
 ) -> None:
     """Set a free body's pose so its point `tcp_in_object_m` (object frame) sits at the
-    TCP, with the handover object orientation. Velocities are zeroed."""
+    TCP with orientation `rotation` (world). Velocities are zeroed."""
     index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
     if index < 0:
         raise ModelError(f"unknown body '{body}' in the scene")
@@ -68,9 +87,9 @@ def place_in_hand(
     if joint < 0 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
         raise ModelError(f"body '{body}' has no free joint")
     qadr, dadr = model.jnt_qposadr[joint], model.jnt_dofadr[joint]
-    position = np.asarray(tcp_position) - HANDOVER_OBJECT_ROTATION @ np.asarray(tcp_in_object_m)
+    position = np.asarray(tcp_position) - rotation @ np.asarray(tcp_in_object_m)
     quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, HANDOVER_OBJECT_ROTATION.ravel())
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).ravel())
     data.qpos[qadr:qadr + 3] = position
     data.qpos[qadr + 3:qadr + 7] = quat
     data.qvel[dadr:dadr + 6] = 0.0

@@ -16,8 +16,9 @@ from handover_sim.errors import ConfigError, SimulationError
 from handover_sim.robot import ARM_JOINTS, TCP_SITE
 from handover_sim.scene import HANDOVER_TCP_ROTATION
 
-#: The keyframe of assets/fr3.xml that seeds the IK (gripper forward, fingers along y).
-SEED_KEYFRAME = "handover"
+#: Keyframes of assets/fr3.xml that seed the IK: gripper forward (side grasps) and
+#: gripper down (top grasps); the solution with the most joint-limit margin wins.
+SEED_KEYFRAMES = ("handover", "home")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -50,21 +51,26 @@ def _ik_physics():
 
 def solve_posture(tcp_position: np.ndarray, rotation: np.ndarray = HANDOVER_TCP_ROTATION) -> np.ndarray:
     """Arm joint positions (7,) placing the TCP at `tcp_position` with `rotation`,
-    starting from the handover keyframe; raises if no solution within joint limits."""
+    seeded from each seed keyframe; raises if no solution is within joint limits."""
     from dm_control.utils import inverse_kinematics
 
     physics, model = _ik_physics()
-    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, SEED_KEYFRAME)
     quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
-    with physics.reset_context():
-        physics.data.qpos[:] = model.key_qpos[key]
-    result = inverse_kinematics.qpos_from_site_pose(
-        physics, TCP_SITE, target_pos=np.asarray(tcp_position, dtype=float), target_quat=quat,
-        joint_names=list(ARM_JOINTS), tol=1e-12, max_steps=200, inplace=False,
-    )
-    qpos = np.array(result.qpos[:7])
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).ravel())
     lo, hi = model.jnt_range[:7, 0], model.jnt_range[:7, 1]
-    if not result.success or np.any(qpos < lo) or np.any(qpos > hi):
+    best, best_margin = None, 0.0
+    for name in SEED_KEYFRAMES:
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, name)
+        with physics.reset_context():
+            physics.data.qpos[:] = model.key_qpos[key]
+        result = inverse_kinematics.qpos_from_site_pose(
+            physics, TCP_SITE, target_pos=np.asarray(tcp_position, dtype=float), target_quat=quat,
+            joint_names=list(ARM_JOINTS), tol=1e-12, max_steps=200, inplace=False,
+        )
+        qpos = np.array(result.qpos[:7])
+        margin = float(np.min(np.minimum(qpos - lo, hi - qpos)))
+        if result.success and margin > best_margin:
+            best, best_margin = qpos, margin
+    if best is None:
         raise SimulationError(f"no arm posture within joint limits reaches TCP {np.round(tcp_position, 3)}")
-    return qpos
+    return best

@@ -93,22 +93,29 @@ def _table(objects) -> str:
 
 
 def _check(names: list[str]) -> int:
-    try:
-        from handover_sim.objects.hold_check import run_hold_checks
-    except ImportError as err:  # the robot modules it needs are missing or broken
-        raise ConfigError(f"hold check unavailable: cannot import it ({err})") from None
-    try:
-        results = run_hold_checks(names)
-    except NotImplementedError as err:
-        raise ConfigError(f"hold check unavailable: {err}") from None
+    from handover_sim.objects import get_object
+    from handover_sim.objects.hold_check import HoldCheckResult, run_hold_checks
+
+    for name in names:
+        get_object(name)  # unknown names fail before anything is simulated
     header = (
         f"{'name':<22} {'rest mm':>8} {'rest deg':>9} {'moving mm':>10} {'moving deg':>11} {'load/weight %':>14}"
     )
     print(header)
     print("-" * len(header))
-    for r in results:
+    results = []
+    for result in run_hold_checks(names):
+        results.append(result)
+        r = result
         print(
             f"{r.name:<22} {r.rest_position_error_mm:>8.2f} {r.rest_angle_error_deg:>9.2f} "
             f"{r.moving_position_error_mm:>10.2f} {r.moving_angle_error_deg:>11.2f} {r.load_vs_weight_pct:>14.1f}"
+            f"  {'ok' if r.passed else 'FAIL'}",
+            flush=True,
         )
-    return 0
+    failed = sum(not r.passed for r in results)
+    print(f"limits: {HoldCheckResult.POSITION_LIMIT_MM:g} mm, {HoldCheckResult.ANGLE_LIMIT_DEG:g}°, load within "
+          f"{HoldCheckResult.LOAD_LIMIT_PCT:g} % of the weight; each object held 5 s at rest and 5 s moving ±2 cm "
+          f"vertically at v_max")
+    print(f"{len(results) - failed} passed, {failed} failed")
+    return 1 if failed else 0

@@ -5,20 +5,26 @@ force, holds it still, then moves ±2 cm vertically at the controller's v_max, a
 check reports how far the object moved relative to the hand and what the wrist F/T
 sensor read against the object's weight.
 
-The measurement needs the robot model (``handover_sim.robot``), which is being written
-separately; until it lands, ``run_hold_checks`` raises ``NotImplementedError`` and
-``handover-sim objects --check`` reports that. The result type is fixed here so the CLI
-and any report can rely on it.
+The object pose is measured relative to the TCP frame from the moment the grasp has
+settled and the load is measured; the load is read with the trial's sensor noise.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
-#: Message of the placeholder; the CLI prints it instead of a traceback.
-UNAVAILABLE = "robot hold check needs handover_sim.robot"
+import mujoco
+import numpy as np
 
+from handover_sim.errors import SimulationError
+from handover_sim.objects.catalog import ObjectSpec, get_object, load_catalog
+from handover_sim.objects.mjcf import add_object_body
+from handover_sim.rig import RobotRig
+from handover_sim.robot import GRAVITY
+from handover_sim.scene import compile_spec, grasp_rotations, scene_spec
+from handover_sim.start_pose import StartPoseRange, solve_posture
 
 @dataclass(frozen=True, kw_only=True)
 class HoldCheckResult:
@@ -38,9 +44,84 @@ class HoldCheckResult:
     load_vs_weight_pct: float
 
 
-def run_hold_checks(names: Sequence[str]) -> list[HoldCheckResult]:
-    """Grasp, hold and move each object (names or paths, see ``get_object``) with the robot.
+    #: Thresholds of the issue: 2 mm, 2°, load within 2 % of the weight.
+    POSITION_LIMIT_MM: ClassVar[float] = 2.0
+    ANGLE_LIMIT_DEG: ClassVar[float] = 2.0
+    LOAD_LIMIT_PCT: ClassVar[float] = 2.0
 
-    Not implemented yet: this is the hook for the robot engineer (see module docstring).
-    """
-    raise NotImplementedError(UNAVAILABLE)
+    @property
+    def passed(self) -> bool:
+        return (
+            max(self.rest_position_error_mm, self.moving_position_error_mm) <= self.POSITION_LIMIT_MM
+            and max(self.rest_angle_error_deg, self.moving_angle_error_deg) <= self.ANGLE_LIMIT_DEG
+            and abs(self.load_vs_weight_pct - 100.0) <= self.LOAD_LIMIT_PCT
+        )
+
+
+def _relative_pose(rig, body: int, grasp_point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The object's grasp point (TCP frame, m) and rotation relative to the TCP."""
+    data = rig.data
+    tcp_rot = rig.state.rotation
+    obj_rot = data.xmat[body].reshape(3, 3)
+    point = data.xpos[body] + obj_rot @ grasp_point
+    return tcp_rot.T @ (point - rig.state.position), tcp_rot.T @ obj_rot
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    cos = (np.trace(a.T @ b) - 1.0) / 2.0
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+def hold_check(obj: ObjectSpec, *, hold_s: float = 5.0, probe_m: float = 0.02, seed: int = 0) -> HoldCheckResult:
+    """Grasp `obj` at its grasp frame with the robot, measure the load, hold still for
+    `hold_s`, then move ±`probe_m` vertically (saturating at v_max) for `hold_s`."""
+    spec = scene_spec()
+    add_object_body(spec.worldbody, obj)
+    model = compile_spec(spec, label=f"object {obj.name}")
+    data = mujoco.MjData(model)
+    rig = RobotRig(model, data, rng=np.random.default_rng(seed))
+    tcp_rotation, object_rotation = grasp_rotations(obj.grasp.approach)
+    rig.set_posture(solve_posture(np.asarray(StartPoseRange().center_m), tcp_rotation))
+    grasp_point = np.asarray(obj.grasp.tcp_in_object_m)
+    rig.grasp("object", tcp_in_object_m=grasp_point, width_m=obj.grasp.width_m, rotation=object_rotation)
+    load = rig.hold_and_measure_load()
+    body = model.body("object").id
+    ref_point, ref_rot = _relative_pose(rig, body, grasp_point)
+
+    def worst_over(steps: int, targets) -> tuple[float, float]:
+        position = angle = 0.0
+        for i in range(steps):
+            target = targets(i)
+            if target is not None:
+                rig.controller.set_target(target)
+            rig.step()
+            point, rot = _relative_pose(rig, body, grasp_point)
+            position = max(position, float(np.linalg.norm(point - ref_point)))
+            angle = max(angle, _angle_deg(ref_rot, rot))
+        return position * 1e3, angle
+
+    steps = round(hold_s / rig.dt)
+    rest = worst_over(steps, lambda i: None)
+    centre = rig.controller.target.copy()
+    up, down = centre + [0.0, 0.0, probe_m], centre - [0.0, 0.0, probe_m]
+    # A square wave of period 1.2 s: each 4 cm leg runs at v_max (0.4 s) and settles.
+    half_period = round(0.6 / rig.dt)
+    moving = worst_over(steps, lambda i: (up if (i // half_period) % 2 == 0 else down) if i % half_period == 0 else None)
+    if sum(w.number for w in data.warning):
+        raise SimulationError(f"object {obj.name}: MuJoCo warnings during the hold check")
+    return HoldCheckResult(
+        name=obj.name,
+        rest_position_error_mm=rest[0],
+        rest_angle_error_deg=rest[1],
+        moving_position_error_mm=moving[0],
+        moving_angle_error_deg=moving[1],
+        load_vs_weight_pct=100.0 * load / (obj.mass_kg * GRAVITY),
+    )
+
+
+def run_hold_checks(names: Sequence[str]) -> Iterator[HoldCheckResult]:
+    """Grasp, hold and move each object (names or paths, see ``get_object``; all
+    catalogue objects if `names` is empty) with the robot, yielding as each finishes."""
+    objects = [get_object(n) for n in names] if names else list(load_catalog().values())
+    for obj in objects:
+        yield hold_check(obj)

@@ -90,18 +90,6 @@ def test_bad_user_file_is_a_clear_error_not_a_traceback(user_file, capsys):
     assert "my_cup" in err and "width_m" in err and "Traceback" not in err
 
 
-def test_check_reports_an_unavailable_robot_hook_clearly(monkeypatch, capsys):
-    message = "robot hold check needs handover_sim.robot"
-
-    def unavailable(names):
-        raise NotImplementedError(message)
-
-    monkeypatch.setattr(hold_check, "run_hold_checks", unavailable)
-    assert main(["objects", "--check", "drink_can"]) == 2
-    err = capsys.readouterr().err
-    assert message in err and "Traceback" not in err
-
-
 def test_check_rejects_an_unknown_name_before_simulating(capsys):
     assert main(["objects", "--check", "teapot"]) == 2
     assert "valid names" in capsys.readouterr().err
@@ -124,7 +112,18 @@ def test_check_prints_the_results_of_the_hook(monkeypatch, capsys, user_file):
     assert main(["objects", "--check", "drink_can", str(user_file)]) == 0
     assert seen == ["drink_can", str(user_file)]
     out = capsys.readouterr().out
-    assert "drink_can" in out and "1.25" in out and "99.5" in out
+    assert "drink_can" in out and "1.25" in out and "99.5" in out and "2 passed, 0 failed" in out
+
+
+def test_check_exits_non_zero_when_an_object_slips(monkeypatch, capsys):
+    def slipping(names):
+        return [hold_check.HoldCheckResult(
+            name="drink_can", rest_position_error_mm=0.1, rest_angle_error_deg=0.1,
+            moving_position_error_mm=2.5, moving_angle_error_deg=0.3, load_vs_weight_pct=100.0)]
+
+    monkeypatch.setattr(hold_check, "run_hold_checks", slipping)
+    assert main(["objects", "--check", "drink_can"]) == 1
+    assert "FAIL" in capsys.readouterr().out
 
 
 def test_export_meshes_writes_into_the_cache(monkeypatch, tmp_path, user_file, capsys):
