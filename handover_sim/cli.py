@@ -20,6 +20,7 @@ COMMANDS: tuple[str, ...] = (
     "robot",
     "objects",
     "bench",
+    "figure",
 )
 
 

@@ -12,6 +12,7 @@ import importlib
 #: Benchmark name → (help, "module:function").
 TARGETS: dict[str, tuple[str, str]] = {
     "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.robot_bench:run"),
+    "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.policy_bench:run"),
 }
 
 

@@ -1,0 +1,42 @@
+"""``handover-sim figure NAME``: reproduce a figure of the paper."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+import numpy as np
+
+from handover_sim import paths
+
+log = logging.getLogger(__name__)
+
+FIGURES = ("blr",)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "figure",
+        help="reproduce a paper figure",
+        description=(
+            "blr: the contact-model example (passive vs active sensing × light touch vs firm "
+            "grasp; data, posterior mean, 95 %% predictive band) from synthetic probing data."
+        ),
+    )
+    parser.add_argument("name", choices=FIGURES, help="which figure")
+    parser.add_argument(
+        "--out", default=None, help="output PNG (default: runs/figures/<name>_example.png under the project root)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic data (default 0)")
+    parser.add_argument("--samples", type=int, default=200, help="(u, f) pairs per panel; paper window: 200")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from handover_sim.blr_figure import plot_model_example, synthetic_panels
+
+    out = args.out or paths.ROOT / "runs" / "figures" / f"{args.name}_example.png"
+    panels = synthetic_panels(np.random.default_rng(args.seed), samples=args.samples)
+    written = plot_model_example(panels, out)
+    print(f"wrote {written}")
+    return 0
