@@ -98,34 +98,35 @@ class ProbePlanner:
         c = self.offsets_m.size
         # r_j = r_d + (1 − dt α)^j (r₀ − r_d): the explicit-Euler filter recursion in closed form.
         self._decay = ((1.0 - dt * gains.alpha_per_s) ** np.arange(1, self.n_steps + 1))[:, None, None]
-        # Z = [q, v, u, ReLU(u_z)] (row vectors). One matmul advances [q, v]:
-        # v' = cv v + dt D u + dt Λ⁻¹ e_z (m1 u_z + (m0 − m1) ReLU(u_z)),  q' = q + dt v',
-        # the force term being the contact model's mean mᵀφ(u_z) (paper eq. (robot-dynamics)).
-        self._z = np.empty((c, 10))
-        self._e = np.empty((c, 3))
+        # State columns Z = [q; v; ũ; ReLU(ũ_z)] (10 × C), ũ = u / v_max. One matmul
+        # advances [q; v]:  v' = cv v + dt D u + dt Λ⁻¹ e_z (m1 u_z + (m0 − m1) ReLU(u_z)),
+        # q' = q + dt v', the force being the contact model's mean mᵀφ(u_z) (paper eq.
+        # (robot-dynamics)). Two buffers alternate, so no step copies its state.
+        self._z = (np.empty((10, c)), np.empty((10, c)))
+        self._e = np.empty((3, c))
         self._gram = np.empty((c, c))
-        # Diagonal of e eᵀ (= ‖e‖² per candidate) as a (C, 1) view, so one matmul gives all norms.
+        # Diagonal of eᵀe (‖e‖² per candidate) as a (1, C) view: one matmul gives all norms.
         self._gram_diag = np.lib.stride_tricks.as_strided(
-            self._gram, shape=(c, 1), strides=((c + 1) * self._gram.itemsize, self._gram.itemsize)
+            self._gram, shape=(1, c), strides=(self._gram.itemsize, (c + 1) * self._gram.itemsize)
         )
-        self._scale = np.empty((c, 1))
-        self._next = np.empty((c, 6))
+        self._scale = np.empty((1, c))
 
     def _step_matrix(self, mean: np.ndarray, inv_mass: np.ndarray) -> np.ndarray:
-        """M (10×6) with [q', v'] = Z M for Z = [q, v, u, ReLU(u_z)]."""
+        """M (6 × 10) with [q'; v'] = M Z for Z = [q; v; ũ; ReLU(ũ_z)], ũ = u / v_max."""
         g = self.gains
         dt = g.dt_s
         cv = 1.0 - dt * g.velocity_damping_per_s
         m0, m1 = float(mean[0]), float(mean[1])
         lz = np.asarray(inv_mass, dtype=float)[:, 2]  # Λ⁻¹ e_z
-        dv = np.zeros((10, 3))  # v' as Z @ dv
-        dv[3:6] = cv * np.eye(3)
-        dv[6:9] = dt * g.velocity_damping_per_s * np.eye(3)
-        dv[8] += dt * m1 * lz
-        dv[9] = dt * (m0 - m1) * lz
+        dv = np.zeros((3, 10))  # v' = dv Z
+        dv[:, 3:6] = cv * np.eye(3)
+        dv[:, 6:9] = dt * g.velocity_damping_per_s * np.eye(3)
+        dv[:, 8] += dt * m1 * lz
+        dv[:, 9] = dt * (m0 - m1) * lz
+        dv[:, 6:10] *= g.max_velocity_mps  # the state holds ũ = u / v_max
         dq = dt * dv
-        dq[0:3] += np.eye(3)
-        return np.hstack([dq, dv])
+        dq[:, 0:3] += np.eye(3)
+        return np.vstack([dq, dv])
 
     def rollout(
         self,
@@ -146,36 +147,37 @@ class ProbePlanner:
         """
         g = self.gains
         c = reference_targets.shape[0]
-        if c != self._z.shape[0]:
-            raise ValueError(f"expected {self._z.shape[0]} candidates, got {c}")
+        if c != self._e.shape[1]:
+            raise ValueError(f"expected {self._e.shape[1]} candidates, got {c}")
         step = self._step_matrix(mean, inv_mass)
         refs = reference_targets + self._decay * (np.asarray(reference, dtype=float) - reference_targets)
-        z, e, gram, norm, scale, nxt = self._z, self._e, self._gram, self._gram_diag, self._scale, self._next
-        z[:, 0:3] = position
-        z[:, 3:6] = velocity
-        q, u, uz, relu, qv = z[:, 0:3], z[:, 6:9], z[:, 8:9], z[:, 9:10], z[:, 0:6]
-        k = g.position_gain_per_s
-        vmax = g.max_velocity_mps
-        out = np.empty((self.n_samples, c, 3))
-        sub, mul, mm = np.subtract, np.multiply, np.matmul
-        sqrt, div, minimum, maximum = np.sqrt, np.divide, np.minimum, np.maximum
-        j = 0
+        blocks = np.ascontiguousarray(refs.transpose(0, 2, 1)).reshape(self.n_samples, self.steps_per_sample, 3, c)
+        e, e_t, gram, norm2, scale = self._e, self._e.T, self._gram, self._gram_diag, self._scale
+        views = [(z, z[0:3], z[6:9], z[8:9], z[9:10], z[0:6]) for z in self._z]
+        z0 = self._z[0]
+        z0[0:3] = np.asarray(position, dtype=float)[:, None]
+        z0[3:6] = np.asarray(velocity, dtype=float)[:, None]
+        k_over_vmax = g.position_gain_per_s / g.max_velocity_mps
+        out = np.empty((self.n_samples, 3, c))
+        sub, mul, mm, power, minimum, maximum = np.subtract, np.multiply, np.matmul, np.power, np.minimum, np.maximum
+        cur, nxt = views
         with np.errstate(divide="ignore"):
-            for i in range(self.n_samples):
-                for _ in range(self.steps_per_sample):
-                    sub(refs[j], q, out=e)
-                    j += 1
-                    # u = k e clipped to norm v_max: u = e · min(k, v_max / ‖e‖) (paper eq. (velocity-dynamics)).
-                    mm(e, e.T, out=gram)
-                    sqrt(norm, out=scale)
-                    div(vmax, scale, out=scale)
-                    minimum(scale, k, out=scale)
+            for i, block in enumerate(blocks):
+                for ref in block:
+                    z, q, u, uz, relu, _ = cur
+                    sub(ref, q, out=e)
+                    # u = k e clipped to norm v_max (paper eq. (velocity-dynamics)):
+                    # ũ = u / v_max = e · min(k / v_max, 1 / ‖e‖).
+                    mm(e_t, e, out=gram)
+                    power(norm2, -0.5, out=scale)
+                    minimum(scale, k_over_vmax, out=scale)
                     mul(e, scale, out=u)
                     maximum(uz, 0.0, out=relu)
-                    mm(z, step, out=nxt)
-                    qv[...] = nxt
-                out[i] = u
-        return out
+                    mm(step, z, out=nxt[5])
+                    cur, nxt = nxt, cur
+                out[i] = nxt[2]
+        out *= g.max_velocity_mps
+        return out.transpose(0, 2, 1)
 
     def plan(
         self,

@@ -91,3 +91,14 @@ def test_observation_fields_unchanged():
         "time_s", "position_m", "velocity_mps", "reference_m", "desired_velocity_mps",
         "force_n", "load_n", "hand_position_m", "operational_mass_kg",
     }
+
+
+def test_cvxpy_solver_gives_the_same_handover():
+    """The Clarabel reference in the loop releases at the same step as the closed form."""
+    import dataclasses
+
+    fast = load_policy("active_sensing")
+    ref = ActiveSensing(dataclasses.replace(fast.config, firmness_solver="cvxpy"))
+    t_fast, _ = run(fast, firm_grasp(Q0[2]), hand_m=HAND, seconds=2.0)
+    t_ref, _ = run(ref, firm_grasp(Q0[2]), hand_m=HAND, seconds=2.0)
+    assert t_fast is not None and t_ref == t_fast
