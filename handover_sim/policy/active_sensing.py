@@ -11,7 +11,7 @@ import numpy as np
 from handover_sim.closed_loop import CONTROL_DT_S, LoopGains
 from handover_sim.contact_model import BayesianContactModel
 from handover_sim.controller_config import ControllerConfig
-from handover_sim.firmness import FirmnessResult, is_firm_grasp
+from handover_sim.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
 from handover_sim.observation import Action, Observation
 from handover_sim.planner import PlanResult, ProbePlanner
 from handover_sim.policy.base import Policy, RateClock, contact_detected
@@ -116,6 +116,7 @@ class ActiveSensing(Policy):
             range_m=cfg.candidate_range_m,
             regularization_per_m=cfg.regularization_per_m,
         )
+        chi2_quantile(cfg.confidence)  # imports scipy.stats and caches χ²₂(c) now, not mid-trial
         self._model_clock = RateClock(cfg.contact_model_rate_hz)
         self._firmness_clock = RateClock(cfg.firmness_rate_hz)
         self._planner_clock = RateClock(cfg.planner_rate_hz)
