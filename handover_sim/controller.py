@@ -29,30 +29,30 @@ def clip_velocity(u_raw: np.ndarray, v_max: float) -> np.ndarray:
     return u_raw if norm <= v_max else u_raw * (v_max / norm)
 
 
-def orientation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """Rotation vector (world frame) that turns `current` into `target` (both 3×3)."""
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, (target @ current.T).ravel())
-    error = np.empty(3)
-    mujoco.mju_quat2Vel(error, quat, 1.0)
-    return error
-
-
 class CartesianController:
-    """Tracks a desired reference position r_d with the paper's compliant controller."""
+    """Tracks a desired reference position r_d with the paper's compliant controller.
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex, config: ControllerConfig) -> None:
+    The torque law above is linear in z = [D u; ω_n² e_R; q; q̇] once J, Λ₆ and N are
+    fixed, so it is folded into one 7×20 matrix W and offset c whenever the arm state
+    refreshes its dynamics, and each step costs one matrix-vector product:
+        τ = W z + c + b,  W = [JᵀΛ₆ | −K_n N | −JᵀΛ₆ G J − D_n N],  c = K_n N q₀ + L J_zᵀ
+    with G = diag(D, D, D, 2ζω_n, 2ζω_n, 2ζω_n).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, index: RobotIndex,
+                 config: ControllerConfig) -> None:
         self.model = model
         self.index = index
         self.config = config
         self.dt = float(model.opt.timestep)
-        self.alpha = config.alpha_per_s
+        self._filter = self.dt * config.alpha_per_s
         self.k = config.position_gain_per_s
         self.v_max = config.max_velocity_mps
         self.damping = config.velocity_damping_per_s
         w = config.orientation_frequency_rad_s
         self._kp_rot = w * w
         self._kd_rot = 2.0 * config.orientation_damping_ratio * w
+        self._gain_diag = np.array([self.damping] * 3 + [self._kd_rot] * 3)
         self._kn = config.nullspace_stiffness_nm_per_rad
         self._dn = config.nullspace_damping_nms_per_rad
         #: Filtered reference r, desired reference r_d, desired velocity u (world, m, m/s).
@@ -63,7 +63,22 @@ class CartesianController:
         self.posture = np.zeros(7)
         #: Object load L (N) added to gravity compensation at the TCP.
         self.load_n = 0.0
-        self._task = np.zeros(6)
+        self._z = np.zeros(20)
+        self._z_u, self._z_e = self._z[0:3], self._z[3:6]
+        self._z_q, self._z_qd = self._z[6:13], self._z[13:20]
+        self._w = np.zeros((7, 20))
+        self._c = np.zeros(7)
+        self._version = -1
+        self._delta = np.zeros(3)
+        self._rel = np.zeros((3, 3))
+        self._quat = np.zeros(4)
+        self._error = np.zeros(3)
+        dofs = slice(int(index.dof[0]), int(index.dof[0]) + 7)
+        self._bias = data.qfrc_bias[dofs]
+        actuators = index.actuators
+        if not np.array_equal(actuators, np.arange(actuators[0], actuators[0] + 7)):
+            raise ValueError("the arm's torque actuators must be contiguous")
+        self._ctrl = data.ctrl[int(actuators[0]):int(actuators[0]) + 7]
 
     def reset(self, state: ArmState, *, load_n: float = 0.0) -> None:
         """Hold the current pose: r = r_d = q, orientation and posture as they are now."""
@@ -72,30 +87,56 @@ class CartesianController:
         self.desired_velocity[:] = 0.0
         self.orientation[:] = state.rotation
         self.posture[:] = state.qpos
+        self.set_load(load_n)
+
+    def set_load(self, load_n: float) -> None:
+        """The object load L (N) to compensate at the TCP."""
         self.load_n = float(load_n)
+        self._version = -1
 
     def set_target(self, reference_m: np.ndarray) -> None:
         """Set the desired reference position r_d (m, world)."""
         self.target[:] = reference_m
 
-    def compute(self, state: ArmState, data: mujoco.MjData) -> np.ndarray:
-        """Advance the reference filter one step and return the 7 joint torques (N·m)."""
-        self.reference += (self.dt * self.alpha) * (self.target - self.reference)  # eq. (reference-dynamics)
-        self.desired_velocity[:] = clip_velocity(self.k * (self.reference - state.position), self.v_max)
-        self._task[:3] = self.damping * (self.desired_velocity - state.velocity)
-        self._task[3:] = self._kp_rot * orientation_error(self.orientation, state.rotation) - (
-            self._kd_rot * state.angular_velocity
-        )
+    def _fold_gains(self, state: ArmState) -> None:
         jac = state.jacobian
-        posture = self._kn * (self.posture - state.qpos) - self._dn * state.qvel
-        torque = jac.T @ (state.lambda6 @ self._task) + state.nullspace @ posture
-        torque += data.qfrc_bias[self.index.dof]
-        torque += jac[2] * self.load_n  # J_pᵀ [0, 0, L]: hold the object's weight
-        return torque
+        task = jac.T @ state.lambda6
+        null = state.nullspace
+        self._w[:, 0:6] = task
+        self._w[:, 6:13] = -self._kn * null
+        self._w[:, 13:20] = -(task * self._gain_diag) @ jac - self._dn * null
+        self._c[:] = self._kn * (null @ self.posture) + self.load_n * jac[2]
+        self._version = state.dynamics_version
 
-    def apply(self, state: ArmState, data: mujoco.MjData) -> None:
-        """Compute and write the arm torques into ``data.ctrl``."""
-        data.ctrl[self.index.actuators] = self.compute(state, data)
+    def apply(self, state: ArmState) -> None:
+        """Advance the reference filter one step and write the 7 joint torques (N·m)
+        into ``data.ctrl``."""
+        if self._version != state.dynamics_version:
+            self._fold_gains(state)
+        # eq. (reference-dynamics), explicit Euler: r ← r + dt α (r_d − r)
+        delta = self._delta
+        np.subtract(self.target, self.reference, out=delta)
+        delta *= self._filter
+        self.reference += delta
+        # eq. (velocity-dynamics): u = k (r − q), clipped to ‖u‖ ≤ v_max
+        u = self.desired_velocity
+        np.subtract(self.reference, state.position, out=u)
+        u *= self.k
+        norm2 = float(u @ u)
+        if norm2 > self.v_max * self.v_max:
+            u *= self.v_max / math.sqrt(norm2)
+        np.multiply(u, self.damping, out=self._z_u)
+        # Orientation error: rotation vector of R_d Rᵀ.
+        mujoco.mju_mulMatMatT(self._rel, self.orientation, state.rotation)
+        mujoco.mju_mat2Quat(self._quat, self._rel.ravel())
+        mujoco.mju_quat2Vel(self._error, self._quat, 1.0)
+        np.multiply(self._error, self._kp_rot, out=self._z_e)
+        self._z_q[:] = state.qpos
+        self._z_qd[:] = state.qvel
+        ctrl = self._ctrl
+        np.matmul(self._w, self._z, out=ctrl)
+        ctrl += self._bias
+        ctrl += self._c
 
 
 class Gripper:

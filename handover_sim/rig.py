@@ -45,10 +45,10 @@ class RobotRig:
         self.index = RobotIndex.from_model(model)
         self.sensing = sensing or SensingConfig()
         self.dt = float(model.opt.timestep)
-        self.state = ArmState(model, self.index)
-        self.controller = CartesianController(model, self.index, controller or ControllerConfig())
+        self.state = ArmState(model, data, self.index)
+        self.controller = CartesianController(model, data, self.index, controller or ControllerConfig())
         self.gripper = Gripper(model, self.index)
-        self.ft = ForceTorqueSensor(self.index, self.sensing, rng, self.dt)
+        self.ft = ForceTorqueSensor(data, self.index, self.sensing, rng, self.dt)
         self.observer = MomentumObserver(self.sensing.observer_gain_per_s, self.dt)
         self.camera = HandCamera(self.sensing, rng)
         self.load_n = 0.0
@@ -62,7 +62,7 @@ class RobotRig:
         self.data.qpos[self.index.qpos] = arm_qpos
         self.data.qvel[self.index.dof] = 0.0
         mujoco.mj_forward(self.model, self.data)
-        self.state.refresh(self.data)
+        self.state.refresh()
         self.controller.reset(self.state, load_n=self.load_n)
 
     def grasp(
@@ -92,8 +92,9 @@ class RobotRig:
             self.step()
             meter.add(self.ft_force_world)
         self.load_n = meter.load_n
-        self.controller.load_n = self.load_n
+        self.controller.set_load(self.load_n)
         self.state.payload_mass_kg = max(self.load_n, 0.0) / GRAVITY
+        self.state.refresh()
         for _ in range(round(settle_s / self.dt)):
             self.step()
         self.start_observer()
@@ -110,14 +111,14 @@ class RobotRig:
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
-        self.state.update(self.data)
+        self.state.update()
         return self.state
 
     def end_step(self) -> None:
-        self.controller.apply(self.state, self.data)
+        self.controller.apply(self.state)
         self.gripper.apply(self.data)
         mujoco.mj_step2(self.model, self.data)
-        self.ft_force_world[:] = self.ft.force_world(self.data)
+        self.ft_force_world[:] = self.ft.force_world()
         if self._observing:
             self.observer.update(self.state, self.ft_force_world)
 

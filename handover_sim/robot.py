@@ -126,86 +126,87 @@ class RobotIndex:
 class ArmState:
     """Kinematics and dynamics at the TCP for one step, computed once and shared.
 
-    Fills preallocated buffers so the 1 kHz loop does not allocate. Positions, the
-    Jacobian and velocities are refreshed every step; the operational-space inertia
+    Positions and rotations are views into `data` (valid after `mj_step1`); the
+    Jacobian and the TCP twist are refreshed every step; the operational-space inertia
     and the nullspace projector every `dynamics_period` steps (they change with the
-    configuration only, which moves < 1 mm in 5 ms at v_max = 0.1 m/s).
-    Call `update` after `mj_step1`.
+    configuration only, which moves ≤ 1 mm in 10 ms at v_max = 0.1 m/s), and
+    `dynamics_version` counts those refreshes so consumers can update derived gains.
     """
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, dynamics_period: int = 5) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, index: RobotIndex, *, dynamics_period: int = 10
+    ) -> None:
         self.model = model
+        self.data = data
         self.index = index
-        nv = model.nv
         dof = index.dof
-        if not np.array_equal(dof, np.arange(dof[0], dof[0] + 7)):
+        if not (np.array_equal(dof, np.arange(dof[0], dof[0] + 7))
+                and np.array_equal(index.qpos, np.arange(index.qpos[0], index.qpos[0] + 7))):
             raise ModelError("the arm joints' dofs must be contiguous")
-        self._dofs = slice(int(dof[0]), int(dof[0]) + 7)
-        self._qpos = slice(int(index.qpos[0]), int(index.qpos[0]) + 7)
-        self._jac_full = np.zeros((6, nv))
+        dofs = slice(int(dof[0]), int(dof[0]) + 7)
+        self._dofs = dofs
+        self._jac_full = np.zeros((6, model.nv))
         self._jacp = self._jac_full[:3]
         self._jacr = self._jac_full[3:]
-        self._minv_jt = np.zeros((6, nv))
+        self._minv_jt = np.zeros((6, model.nv))
         self.dynamics_period = dynamics_period
         self._countdown = 0
-        #: TCP position (3,) and rotation matrix (3×3), world frame.
-        self.position = np.zeros(3)
-        self.rotation = np.eye(3)
-        #: TCP linear and angular velocity, world frame.
-        self.velocity = np.zeros(3)
-        self.angular_velocity = np.zeros(3)
-        #: Arm joint positions and velocities (7,).
-        self.qpos = np.zeros(7)
-        self.qvel = np.zeros(7)
-        #: 6×7 TCP Jacobian (linear rows first) over the arm joints.
-        self.jacobian = np.zeros((6, 7))
+        #: Times the dynamics (Λ, nullspace) were recomputed.
+        self.dynamics_version = 0
+        #: Arm joint positions and velocities (7,), views into data.
+        self.qpos = data.qpos[int(index.qpos[0]):int(index.qpos[0]) + 7]
+        self.qvel = data.qvel[dofs]
+        #: TCP position (3,) and rotation matrix (3×3), world frame, views into data.
+        self.position = data.site_xpos[index.tcp_site]
+        self.rotation = data.site_xmat[index.tcp_site].reshape(3, 3)
+        #: 6×7 TCP Jacobian (linear rows first) over the arm joints (a view).
+        self.jacobian = self._jac_full[:, dofs]
+        #: TCP twist [v; ω] and its parts, world frame.
+        self.twist = np.zeros(6)
+        self.velocity = self.twist[:3]
+        self.angular_velocity = self.twist[3:]
         #: 6×6 operational-space inertia Λ₆ = (J M⁻¹ Jᵀ)⁻¹ and its translational
         #: 3×3 counterpart Λ_t = (J_p M⁻¹ J_pᵀ)⁻¹ (the paper's M in eq. robot-dynamics),
         #: both with the held object's mass added.
         self.lambda6 = np.eye(6)
         self.lambda_t = np.eye(3)
-        #: Nullspace projector transpose Nᵀ = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ₆ (7×7).
+        #: Dynamically consistent nullspace projector for torques, I − Jᵀ Λ₆ J M⁻¹ (7×7).
         self.nullspace = np.eye(7)
         #: Mass of the held object (kg, from the measured load L/g), taken as a point
         #: mass at the TCP: it adds m to Λ's translational block.
         self.payload_mass_kg = 0.0
 
-    def update(self, data: mujoco.MjData) -> None:
-        self.qpos[:] = data.qpos[self._qpos]
-        self.qvel[:] = data.qvel[self._dofs]
-        idx = self.index
-        self.position[:] = data.site_xpos[idx.tcp_site]
-        self.rotation[:] = data.site_xmat[idx.tcp_site].reshape(3, 3)
-        mujoco.mj_jacSite(self.model, data, self._jacp, self._jacr, idx.tcp_site)
-        self.jacobian[:] = self._jac_full[:, self._dofs]
-        twist = self.jacobian @ self.qvel
-        self.velocity[:] = twist[:3]
-        self.angular_velocity[:] = twist[3:]
+    def update(self) -> None:
+        """Refresh after `mj_step1` (or `mj_forward`)."""
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.index.tcp_site)
+        np.matmul(self.jacobian, self.qvel, out=self.twist)
         if self._countdown == 0:
-            self._update_dynamics(data)
+            self._update_dynamics()
             self._countdown = self.dynamics_period
         self._countdown -= 1
 
-    def refresh(self, data: mujoco.MjData) -> None:
+    def refresh(self) -> None:
         """Recompute everything now, including the dynamics (e.g. after a reset)."""
         self._countdown = 0
-        self.update(data)
+        self.update()
 
-    def _update_dynamics(self, data: mujoco.MjData) -> None:
-        # Only the arm joints move the TCP: keep the arm columns, zero the rest.
-        jac = self._jac_full
+    def _update_dynamics(self) -> None:
+        # Only the arm joints move the TCP: solve with the other columns zeroed.
+        jac = self._jac_full.copy()
         jac[:, : self._dofs.start] = 0.0
         jac[:, self._dofs.stop :] = 0.0
-        mujoco.mj_solveM(self.model, data, self._minv_jt, jac)
+        mujoco.mj_solveM(self.model, self.data, self._minv_jt, jac)
         minv_jt = self._minv_jt[:, self._dofs].T
-        a = self.jacobian @ minv_jt
+        jacobian = self.jacobian
+        a = jacobian @ minv_jt
         self.lambda6[:] = np.linalg.inv(a)
-        self.nullspace[:] = np.eye(7) - self.jacobian.T @ (self.lambda6 @ minv_jt.T)
+        self.nullspace[:] = np.eye(7) - jacobian.T @ (self.lambda6 @ minv_jt.T)
         self.lambda_t[:] = np.linalg.inv(a[:3, :3])
         payload = self.payload_mass_kg
         for i in range(3):
             self.lambda6[i, i] += payload
             self.lambda_t[i, i] += payload
+        self.dynamics_version += 1
 
 
 def finger_opening(data: mujoco.MjData, index: RobotIndex) -> float:

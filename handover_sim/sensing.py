@@ -79,41 +79,48 @@ class ForceTorqueSensor:
     not a call into numpy's random machinery.
     """
 
-    def __init__(self, index: RobotIndex, config: SensingConfig, rng: np.random.Generator, dt: float) -> None:
-        self.index = index
+    def __init__(self, data: mujoco.MjData, index: RobotIndex, config: SensingConfig,
+                 rng: np.random.Generator, dt: float) -> None:
+        if index.ft_torque.start != index.ft_force.stop:
+            raise ValueError("ft_force and ft_torque must be adjacent sensors")
         self.rng = rng
-        self.dt = dt
+        self._raw = data.sensordata[index.ft_force.start:index.ft_torque.stop]
+        self._site_rotation = data.site_xmat[index.ft_site].reshape(3, 3)
         self._sigma = np.array([config.force_noise_xy_n, config.force_noise_xy_n, config.force_noise_z_n]
                                + [config.torque_noise_nm] * 3)
         self._noisy = bool(self._sigma.any())
         self._drift_sigma = config.force_drift_n_per_s * math.sqrt(dt)
         self.bias = rng.normal(0.0, config.force_bias_n, 3) if config.force_bias_n > 0 else np.zeros(3)
+        self._biased = bool(config.force_bias_n > 0 or self._drift_sigma > 0)
         self._block = np.zeros((_NOISE_BLOCK, 6))
         self._cursor = _NOISE_BLOCK
-        self.force = np.zeros(3)
-        self.torque = np.zeros(3)
+        #: Latest noisy reading [force; torque] in the ft_site frame (N, N·m).
+        self.wrench = np.zeros(6)
+        self.force = self.wrench[:3]
+        self.torque = self.wrench[3:]
+        self._world = np.zeros(3)
 
-    def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Noisy (force, torque) in the ft_site frame (N, N·m)."""
-        self.force[:] = data.sensordata[self.index.ft_force]
-        self.torque[:] = data.sensordata[self.index.ft_torque]
+    def read(self) -> np.ndarray:
+        """Noisy [force; torque] in the ft_site frame (N, N·m)."""
         if self._noisy:
             if self._cursor == _NOISE_BLOCK:
-                self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6)) * self._sigma
+                self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6))
+                self._block *= self._sigma
                 self._cursor = 0
-            noise = self._block[self._cursor]
+            np.add(self._raw, self._block[self._cursor], out=self.wrench)
             self._cursor += 1
-            self.force += noise[:3]
-            self.torque += noise[3:]
-        if self._drift_sigma > 0:
-            self.bias += self.rng.normal(0.0, self._drift_sigma, 3)
-        self.force += self.bias
-        return self.force, self.torque
+        else:
+            self.wrench[:] = self._raw
+        if self._biased:
+            if self._drift_sigma > 0:
+                self.bias += self.rng.normal(0.0, self._drift_sigma, 3)
+            self.force += self.bias
+        return self.wrench
 
-    def force_world(self, data: mujoco.MjData) -> np.ndarray:
+    def force_world(self) -> np.ndarray:
         """The noisy force the sensor plate exerts on the gripper, world frame (N)."""
-        force, _ = self.read(data)
-        return data.site_xmat[self.index.ft_site].reshape(3, 3) @ force
+        self.read()
+        return np.matmul(self._site_rotation, self.force, out=self._world)
 
 
 class MomentumObserver:
@@ -125,8 +132,10 @@ class MomentumObserver:
     so ṙ = K (F_ext − r): r converges to the external force with time constant 1/K.
     For a rigid body the linear-momentum equation m v̇_c = F_FT + F_ext + m g does not
     involve the rotation, so it is the translational rows of the paper's 6-D observer.
-    The gripper's com velocity comes from the robot model; the held object's mass is
-    L/g with its com taken at the TCP (the robot does not know where it is).
+    The gripper's com velocity comes from the robot model, v_c = v + ω × R c; the held
+    object's mass is L/g with its com taken at the TCP (the robot cannot know where it
+    is). p is linear in q̇, p = P q̇ with P = m J_p − m_g [R c]× J_r, and P is refreshed
+    with the arm's dynamics.
     """
 
     def __init__(self, gain_per_s: float, dt: float) -> None:
@@ -135,38 +144,47 @@ class MomentumObserver:
         self.gain = float(gain_per_s)
         self.dt = float(dt)
         self.force = np.zeros(3)
-        self._integral = np.zeros(3)
-        self._p0 = np.zeros(3)
-        self._gravity = np.zeros(3)
         self.mass = 0.0
         self._gripper_mass = 0.0
-        self._object_mass = 0.0
         self._com_offset = np.zeros(3)
+        self._momentum_map = np.zeros((3, 7))
+        self._version = -1
+        # Σ (F_FT + m g + r) dt + p(0): the residual is K (p − this).
+        self._reference = np.zeros(3)
+        self._weight_dt = np.zeros(3)
+        self._momentum = np.zeros(3)
+        self._step = np.zeros(3)
 
     def reset(self, gripper_mass_kg: float, load_n: float, com_offset_body: np.ndarray, state: ArmState) -> None:
         """Start integrating from the current state. `com_offset_body` is the gripper
         com relative to the TCP in the TCP frame (m)."""
         self._gripper_mass = gripper_mass_kg
-        self._object_mass = max(load_n, 0.0) / GRAVITY
-        self.mass = self._gripper_mass + self._object_mass
+        self.mass = gripper_mass_kg + max(load_n, 0.0) / GRAVITY
         self._com_offset[:] = com_offset_body
-        self._gravity[:] = (0.0, 0.0, -GRAVITY * self.mass)
-        self._integral[:] = 0.0
+        self._weight_dt[:] = (0.0, 0.0, -GRAVITY * self.mass * self.dt)
         self.force[:] = 0.0
-        self._p0[:] = self._momentum(state)
+        self._refresh_map(state)
+        np.matmul(self._momentum_map, state.qvel, out=self._reference)
 
-    def _momentum(self, state: ArmState) -> np.ndarray:
-        # p = m_g (v + ω × R c) + m_o v, the cross product written out (np.cross
-        # costs more than the rest of the observer).
-        ox, oy, oz = state.rotation @ self._com_offset
-        wx, wy, wz = state.angular_velocity
-        spin = np.array((wy * oz - wz * oy, wz * ox - wx * oz, wx * oy - wy * ox))
-        return self.mass * state.velocity + self._gripper_mass * spin
+    def _refresh_map(self, state: ArmState) -> None:
+        cx, cy, cz = state.rotation @ self._com_offset
+        skew = np.array([[0.0, -cz, cy], [cz, 0.0, -cx], [-cy, cx, 0.0]])
+        jac = state.jacobian
+        self._momentum_map[:] = self.mass * jac[:3] - self._gripper_mass * (skew @ jac[3:])
+        self._version = state.dynamics_version
 
     def update(self, state: ArmState, force_world: np.ndarray) -> np.ndarray:
         """One step with the F/T force on the gripper (world, N); returns f (N)."""
-        self._integral += self.dt * (force_world + self._gravity + self.force)
-        self.force[:] = self.gain * (self._momentum(state) - self._p0 - self._integral)
+        if self._version != state.dynamics_version:
+            self._refresh_map(state)
+        step = self._step
+        np.add(force_world, self.force, out=step)
+        step *= self.dt
+        step += self._weight_dt
+        self._reference += step
+        np.matmul(self._momentum_map, state.qvel, out=self._momentum)
+        np.subtract(self._momentum, self._reference, out=self.force)
+        self.force *= self.gain
         return self.force
 
 

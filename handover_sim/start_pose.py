@@ -45,6 +45,7 @@ def _ik_physics():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # glfw complains about a missing display on import
         from dm_control import mujoco as dm_mujoco
+        from dm_control.utils import inverse_kinematics  # noqa: F401  (imported here, warnings off)
     model = mujoco.MjModel.from_xml_path(str(paths.robot_mjcf()))
     return dm_mujoco.Physics.from_model(dm_mujoco.wrapper.MjModel(model)), model
 
