@@ -165,15 +165,16 @@ class ProbePlanner:
             for i, block in enumerate(blocks):
                 for ref in block:
                     z, q, u, uz, relu, _ = cur
-                    sub(ref, q, out=e)
+                    sub(ref, q, e)
                     # u = k e clipped to norm v_max (paper eq. (velocity-dynamics)):
-                    # ũ = u / v_max = e · min(k / v_max, 1 / ‖e‖).
-                    mm(e_t, e, out=gram)
-                    power(norm2, -0.5, out=scale)
+                    # ũ = u / v_max = e · min(k / v_max, 1 / ‖e‖). (Outputs are passed
+                    # positionally where numpy allows: cheaper than out= in this loop.)
+                    mm(e_t, e, gram)
+                    power(norm2, -0.5, scale)
                     minimum(scale, k_over_vmax, out=scale)
-                    mul(e, scale, out=u)
+                    mul(e, scale, u)
                     maximum(uz, 0.0, out=relu)
-                    mm(step, z, out=nxt[5])
+                    mm(step, z, nxt[5])
                     cur, nxt = nxt, cur
                 out[i] = nxt[2]
         out *= g.max_velocity_mps
