@@ -2,7 +2,8 @@
 
 ``load_policy`` accepts, wherever a policy is named (CLI, experiment files):
 
-- a registered name, e.g. ``"active_sensing"`` → ``policies/active_sensing.toml``;
+- a registered name, e.g. ``"active_sensing"`` → ``policies/active_sensing.toml`` (or
+  the class's default config when no such file exists);
 - a path to a TOML file, e.g. ``"my_params.toml"``, whose ``method`` key is a registered
   name or ``module:Class`` and whose other keys are that class's config fields;
 - ``"package.module:Class"``, a ``Policy`` subclass built with its default config.
@@ -38,8 +39,11 @@ def load_policy_config(name_or_path: str | Path) -> tuple[type[Policy], Any]:
     if ":" in spec:
         cls = resolve_method(spec)
         return cls, cls.config_class()
-    registry.get(spec)  # unknown names raise here, listing the registered ones
-    return _from_file(policy_file(spec))
+    cls = registry.get(spec)  # unknown names raise here, listing the registered ones
+    path = policy_file(spec)
+    if not path.is_file():  # a policy registered in code without a parameter file
+        return cls, cls.config_class()
+    return _from_file(path)
 
 
 def resolve_method(method: str, *, file: str | Path | None = None) -> type[Policy]:

@@ -82,6 +82,7 @@ def test_module_class_spec_and_register(tmp_path: Path):
     register("my_policy", MyPolicy)
     try:
         assert "my_policy" in names() and get("my_policy") is MyPolicy
+        assert type(load_policy("my_policy")) is MyPolicy  # no policies/my_policy.toml: defaults
         with pytest.raises(ConfigError, match="already registered"):
             register("my_policy", ForceThr)
     finally:
