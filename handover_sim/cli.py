@@ -19,6 +19,7 @@ from handover_sim.errors import HandoverSimError
 COMMANDS: tuple[str, ...] = (
     "robot",
     "objects",
+    "participants",
     "bench",
     "figure",
 )
