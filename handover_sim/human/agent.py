@@ -1,0 +1,566 @@
+"""The synthetic human receiver's behaviour: a stochastic state machine (DESIGN.md §5).
+
+``HumanAgent.step`` maps what the human feels (``HumanSense``: its own contacts with the
+object, its hand pose and, while touching, the object pose) to a ``HandCommand``: the
+arm's impedance target and the pad forces. It never applies a force itself: every force
+the robot feels comes from MuJoCo contacts of the hand driven toward that target.
+
+A trial is a sequence of primitives drawn at ``reset`` from the participant's profile:
+``reach`` toward the announced object location with an aim error, then 0–3
+explorations (``touch_from_below`` / ``lateral_push``, chosen with the person's
+probabilities), then ``firm_grasp``; in the grasp the person alternates ``hold`` and,
+with probability ``p_pull`` after each still period, ``upward_pull``. Past the
+person's patience the agent switches to ``give_up`` and reports ``intervention``.
+With ``behaviour=NAME`` the trial uses only that primitive (for ``upward_pull``: grasp,
+then a sustained pull).
+
+Every number a trial uses is drawn from the person's ranges with the ``rng`` given at
+construction, at ``reset`` (trial-level values) or when a primitive starts (its
+duration), so the same seed and the same sensed history give the same trajectory.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from handover_sim.errors import ConfigError
+from handover_sim.human.behaviours import OVERRIDES, BehaviourLibrary
+from handover_sim.human.hand import (
+    FINGER_DAMPING_N_S_PER_M,
+    PALM_FACE_OFFSET_M,
+    PALM_HALF_HEIGHT_M,
+    HandCommand,
+    HumanSense,
+)
+from handover_sim.human.population import ParticipantProfile
+
+GRAVITY_M_PER_S2 = 9.81
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObjectFacts:
+    """What the human knows about the object it was told about (object frame: origin
+    at the lowest point, z up)."""
+
+    name: str
+    mass_kg: float
+    #: Sliding µ of the object's surface (objects carry contact priority, so it counts).
+    friction: float
+    #: Centre and half extents of the receiver's region (box around the human grasp
+    #: parts within the human band), m.
+    region_centre_m: tuple[float, float, float]
+    region_half_m: tuple[float, float, float]
+    #: The receiver's height band [lo, hi] (m).
+    human_z_m: tuple[float, float]
+
+    @classmethod
+    def from_spec(cls, spec: Any) -> "ObjectFacts":
+        """From a catalogue ``ObjectSpec`` (``handover_sim.objects``)."""
+        from handover_sim.objects.geometry import human_grasp_box
+
+        centre, half = human_grasp_box(spec)
+        return cls(
+            name=spec.name,
+            mass_kg=float(spec.mass_kg),
+            friction=float(spec.friction),
+            region_centre_m=tuple(float(v) for v in centre),
+            region_half_m=tuple(float(v) for v in half),
+            human_z_m=(float(spec.human_grasp.z_min_m), float(spec.human_grasp.z_max_m)),
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialDraw:
+    """Trial-level values drawn at ``reset`` (stored for the result row)."""
+
+    aim_error_m: tuple[float, float, float]
+    grasp_height_m: float
+    weight_estimate_n: float
+    reach_speed_m_per_s: float
+    approach_speed_m_per_s: float
+    grip_load_ratio: float
+    grip_speed_m_per_s: float
+    squeeze_time_s: float
+    grasp_dwell_s: float
+    pull_load_ratio: float
+    pull_lift_m: float
+    patience_s: float
+    palm_tilt_rad: float
+    contact_offset_m: float
+    plan: tuple[str, ...]
+
+
+# Finger pads extend ±0.0195 m in z around the grasp centre (assets/human_hand.xml).
+_PAD_HALF_HEIGHT_M = 0.0195
+# A waypoint is reached when the target is within this distance / angle.
+_REACHED_M = 1e-4
+_REACHED_RAD = 1e-3
+# Lateral distance (m) in front of the object's face used to go around it.
+_AROUND_M = 0.08
+_PALM_FORWARD = np.zeros(3)
+
+
+class HumanAgent:
+    """One participant receiving one object, as a state machine over primitives."""
+
+    def __init__(
+        self,
+        profile: ParticipantProfile,
+        library: BehaviourLibrary,
+        obj: Any,
+        rng: np.random.Generator,
+        *,
+        behaviour: str | None = None,
+    ) -> None:
+        if behaviour is not None and behaviour not in OVERRIDES:
+            raise ConfigError(f"unknown behaviour override {behaviour!r}; valid: {list(OVERRIDES)}", field="behaviour")
+        self.profile, self.library, self.rng = profile, library, rng
+        self.obj = obj if isinstance(obj, ObjectFacts) else ObjectFacts.from_spec(obj)
+        self.override = behaviour
+        self.k = profile.arm.stiffness_n_per_m
+        self.c = library.agent
+        self.sequence: list[str] = []
+        self.events: list[tuple[float, str]] = []
+        self.intervention = False
+        self.draw: TrialDraw | None = None
+
+    # ------------------------------------------------------------------------ reset
+
+    def reset(
+        self,
+        *,
+        t_s: float,
+        hand_pos_m: np.ndarray,
+        object_pos_m: np.ndarray,
+        object_xmat: np.ndarray | None = None,
+    ) -> None:
+        """Start a trial at ``t_s`` with the hand's grasp centre at ``hand_pos_m``.
+
+        ``object_pos_m``/``object_xmat`` are the announced object pose (what the person
+        was told, world); the person aims at it with their own error until touch tells
+        them where the object really is.
+        """
+        p, rng = self.profile, self.rng
+        sigma = p.reach.error_sigma_m.draw(rng)
+        error = rng.normal(0.0, 1.0, 3) * sigma
+        lo, hi = self.obj.human_z_m
+        z_lo, z_hi = lo + 0.5 * _PAD_HALF_HEIGHT_M, hi - _PAD_HALF_HEIGHT_M
+        grasp_z = z_hi if z_lo >= z_hi else z_lo + (z_hi - z_lo) * rng.random()
+        weight = self.obj.mass_kg * GRAVITY_M_PER_S2 * (
+            1.0 + self.c.weight_estimate_error * (2.0 * rng.random() - 1.0)
+        )
+        values = dict(
+            reach_speed_m_per_s=p.reach.speed_m_per_s.draw(rng),
+            approach_speed_m_per_s=p.reach.approach_speed_m_per_s.draw(rng),
+            grip_load_ratio=p.firm_grasp.grip_load_ratio.draw(rng),
+            grip_speed_m_per_s=p.firm_grasp.grip_speed_m_per_s.draw(rng),
+            squeeze_time_s=p.firm_grasp.squeeze_time_s.draw(rng),
+            grasp_dwell_s=p.firm_grasp.dwell_s.draw(rng),
+            pull_load_ratio=p.upward_pull.load_ratio.draw(rng),
+            pull_lift_m=p.upward_pull.lift_m.draw(rng),
+            patience_s=p.give_up.patience_s.draw(rng),
+        )
+        tfb = p.touch_from_below
+        values.update(palm_tilt_rad=tfb.palm_tilt_rad.draw(rng), contact_offset_m=tfb.contact_offset_m.draw(rng))
+        plan = ["reach"] + self._draw_plan()
+        self.draw = TrialDraw(
+            aim_error_m=tuple(float(e) for e in error),
+            grasp_height_m=float(grasp_z),
+            weight_estimate_n=float(weight),
+            plan=tuple(plan),
+            **values,
+        )
+        self.tilt_rad = self.draw.palm_tilt_rad
+        self.offset_m = self.draw.contact_offset_m
+        self.t0 = self.t_prev = float(t_s)
+        self.target = np.asarray(hand_pos_m, float).copy()
+        self.rpy = np.zeros(3)
+        self.pads = np.full(3, -self.c.open_force_n)
+        self.grip_n = 0.0
+        self.gripping = False
+        self.aim_pos = np.asarray(object_pos_m, float) + error
+        self.aim_xmat = np.eye(3) if object_xmat is None else np.asarray(object_xmat, float).reshape(3, 3).copy()
+        self.felt = False
+        self.plan = plan[1:]
+        self.sequence, self.events = [], []
+        self.intervention = False
+        self.name = ""
+        self._start("reach", t_s, first=plan[1])
+
+    def _draw_plan(self) -> list[str]:
+        if self.override == "firm_grasp":
+            return ["firm_grasp"]
+        if self.override == "upward_pull":
+            return ["firm_grasp", "upward_pull"]
+        if self.override in ("touch_from_below", "lateral_push"):
+            return [self.override]
+        tend = self.profile.tendencies
+        explorations: list[str] = []
+        u = self.rng.random()
+        if u < tend.p_touch_from_below:
+            explorations.append("touch_from_below")
+        elif u < tend.p_touch_from_below + tend.p_lateral_push:
+            explorations.append("lateral_push")
+        share = tend.p_touch_from_below + tend.p_lateral_push
+        while explorations and len(explorations) < 3 and self.rng.random() < tend.p_explore_again and share > 0:
+            v = self.rng.random() * share
+            explorations.append("touch_from_below" if v < tend.p_touch_from_below else "lateral_push")
+        return explorations + ["firm_grasp"]
+
+    # ------------------------------------------------------------------ geometry
+
+    def _grasp_point(self) -> np.ndarray:
+        cx, cy, _ = self.obj.region_centre_m
+        return self.aim_pos + self.aim_xmat @ np.array([cx, cy, self.draw.grasp_height_m])
+
+    def _region_centre(self) -> np.ndarray:
+        return self.aim_pos + self.aim_xmat @ np.asarray(self.obj.region_centre_m)
+
+    def _half_extents(self) -> np.ndarray:
+        """Half extents of the receiver's region along the world axes (m)."""
+        return np.abs(self.aim_xmat) @ np.asarray(self.obj.region_half_m)
+
+    def _front_x(self) -> float:
+        """World x of the region's face toward the person (+x)."""
+        return float(self._region_centre()[0] + self._half_extents()[0])
+
+    def _bottom_z(self) -> float:
+        return float(self.aim_pos[2])
+
+    def _front_prepose(self) -> np.ndarray:
+        g = self._grasp_point()
+        return np.array([self._front_x() + PALM_FACE_OFFSET_M + self.c.pregrasp_clearance_m, g[1], g[2]])
+
+    def _palm_up(self) -> np.ndarray:
+        """Wrist angles of the touch from below: palm up, tilted by the person's tilt."""
+        return np.array([0.0, math.pi / 2 - self.tilt_rad, 0.0])
+
+    def _below_prepose(self) -> np.ndarray:
+        """Grasp-centre target that puts the palm's raised edge (toward +x) at the
+        contact point: ``contact_offset_m`` in front of the object's axis, clearance
+        below its bottom. With pitch θ = π/2 − tilt the palm normal is (−sin t, 0, cos t),
+        the hand's z axis (cos t, 0, sin t) and its x axis (sin t, 0, −cos t)."""
+        centre = self._region_centre()
+        t = self.tilt_rad
+        edge = np.array([centre[0] + self.offset_m, centre[1], self._bottom_z() - self.c.below_clearance_m])
+        face = edge - PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, math.sin(t)])
+        return face - PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, -math.cos(t)])
+
+    def _waypoints_to(self, goal: np.ndarray, rpy: np.ndarray, speed: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """Around the object's front: leave in +x first if the hand is under/near it."""
+        front = self._front_x()
+        out_x = front + PALM_FACE_OFFSET_M + _AROUND_M
+        points = []
+        if self.target[0] < front + PALM_FACE_OFFSET_M + 0.5 * _AROUND_M:
+            points.append((np.array([out_x, self.target[1], self.target[2]]), self.rpy.copy(), speed))
+        if rpy[1] != self.rpy[1]:
+            low = min(goal[2], self._bottom_z() - 0.06) if rpy[1] > 0 else goal[2]
+            points.append((np.array([out_x, goal[1], low]), rpy.copy(), speed))
+        points.append((goal.copy(), rpy.copy(), speed))
+        return points
+
+    # ------------------------------------------------------------------ sequencing
+
+    def _start(self, name: str, t: float, *, first: str | None = None) -> None:
+        self.name, self.phase, self.t_phase = name, "", t
+        if not self.sequence or self.sequence[-1] != name:
+            self.sequence.append(name)
+            self.events.append((float(t), name))
+        d = self.draw
+        v = d.reach_speed_m_per_s
+        if name == "reach":
+            target = first
+            goal, rpy = (self._below_prepose(), self._palm_up()) if target == "touch_from_below" else (self._front_prepose(), _PALM_FORWARD)
+            self._go(self._waypoints_to(goal, rpy, v), "transport", t)
+        elif name in ("firm_grasp", "lateral_push"):
+            self.pads[:] = -self.c.open_force_n
+            if name == "lateral_push":
+                self.duration = math.inf if self.override else self.profile.lateral_push.duration_s.draw(self.rng)
+                self.push_n = self.profile.lateral_push.force_n.draw(self.rng)
+            self._go(self._waypoints_to(self._front_prepose(), _PALM_FORWARD, v), "transport", t)
+        elif name == "touch_from_below":
+            self.pads[:] = -self.c.open_force_n
+            self.duration = math.inf if self.override else self.profile.touch_from_below.duration_s.draw(self.rng)
+            self.preload_n = self.profile.touch_from_below.preload_n.draw(self.rng)
+            self._go(self._waypoints_to(self._below_prepose(), self._palm_up(), v), "transport", t)
+        elif name == "upward_pull":
+            pull = self.profile.upward_pull
+            self.rise_s = pull.rise_time_s.draw(self.rng)
+            self.duration = math.inf if self.override else pull.hold_s.draw(self.rng)
+            lift = max(d.pull_lift_m, d.pull_load_ratio * d.weight_estimate_n / self.k)
+            self.pull_base = self.target.copy()
+            self.pull_top = self.pull_base + np.array([0.0, 0.0, lift])
+            self.phase = "rise"
+        elif name == "hold":
+            self.duration = math.inf if self.override == "firm_grasp" else self.profile.hold.dwell_s.draw(self.rng)
+            self.phase = "still"
+        elif name == "give_up":
+            self.phase = "still"
+
+    def _go(self, waypoints, phase: str, t: float) -> None:
+        self.waypoints = list(waypoints)
+        self.phase, self.t_phase = phase, t
+
+    def _next(self, t: float) -> None:
+        """The primitive after the current one finished."""
+        if self.plan:
+            self._start(self.plan.pop(0), t)
+            return
+        if self.name in ("firm_grasp", "hold") and self.override != "firm_grasp":
+            pull = self.rng.random() < self.profile.tendencies.p_pull
+            self._start("upward_pull" if pull else "hold", t)
+        else:
+            self._start("hold", t)
+
+    # ------------------------------------------------------------------------ step
+
+    def step(self, t_s: float, sense: HumanSense) -> HandCommand:
+        """Advance to ``t_s`` given what the hand feels; returns the new command."""
+        t = float(t_s)
+        dt = max(0.0, t - self.t_prev)
+        self.t_prev = t
+        c = self.c
+        touching = sense.palm_n + sense.thumb_n + sense.finger_n > c.contact_threshold_n
+        if not self.intervention and t - self.t0 >= self.draw.patience_s:
+            self.intervention = True
+            self._start("give_up", t)
+
+        if touching and not self.gripping and self.name != "give_up":
+            self._feel(sense)
+
+        self._update_grip(sense, dt)
+        handler = getattr(self, f"_step_{self.name}")
+        handler(t, dt, sense)
+        return HandCommand(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(), pad_force_n=self.pads.copy())
+
+    def _feel(self, sense: HumanSense) -> None:
+        """Correction by touch: the object is where the hand feels it."""
+        moved = np.linalg.norm(sense.object_pos_m - self.aim_pos)
+        self.aim_pos = sense.object_pos_m.copy()
+        self.aim_xmat = sense.object_xmat.copy()
+        if not self.felt or moved > 0.005:
+            self.felt = True
+            self._replan()
+
+    def _replan(self) -> None:
+        """Re-aim the current motion at the felt object."""
+        if self.phase == "transport" and self.waypoints:
+            goal_pos, goal_rpy, speed = self.waypoints[-1]
+            if self.name == "touch_from_below" or (self.name == "reach" and goal_rpy[1] > 0):
+                goal = self._below_prepose()
+            else:
+                goal = self._front_prepose()
+            self.waypoints = self._waypoints_to(goal, goal_rpy, speed)
+        elif self.phase == "approach":
+            g = self._grasp_point()
+            self.goal[1:] = g[1:]
+        elif self.phase == "rise" and self.name == "touch_from_below":
+            b = self._below_prepose()
+            self.goal[:2] = b[:2]
+
+    def _move(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> bool:
+        """Rate-limited target motion toward (goal, rpy); True when there."""
+        delta = goal - self.target
+        dist = float(np.linalg.norm(delta))
+        step = speed * dt
+        self.target = goal.copy() if dist <= step else self.target + delta * (step / dist)
+        drpy = rpy - self.rpy
+        ang = float(np.max(np.abs(drpy)))
+        rstep = self.c.rotation_speed_rad_per_s * dt
+        self.rpy = rpy.copy() if ang <= rstep else self.rpy + drpy * (rstep / ang)
+        return float(np.linalg.norm(goal - self.target)) < _REACHED_M and float(np.max(np.abs(rpy - self.rpy))) < _REACHED_RAD
+
+    def _transport(self, dt: float) -> bool:
+        while self.waypoints:
+            goal, rpy, speed = self.waypoints[0]
+            if not self._move(goal, rpy, speed, dt):
+                return False
+            self.waypoints.pop(0)
+            dt = 0.0
+        return True
+
+    def _update_grip(self, sense: HumanSense, dt: float) -> None:
+        """Grip follows the felt load with the person's margin (grip-load coupling)."""
+        if not self.gripping:
+            return
+        d, c = self.draw, self.c
+        load = max(d.weight_estimate_n, abs(float(sense.force_on_hand_n[2])))
+        wanted = min(max(d.grip_load_ratio * load / (2.0 * self.obj.friction), c.grip_min_n), c.grip_max_n)
+        if self.phase == "squeeze":
+            ramp = min(1.0, (sense.t_s - self.t_phase) / max(d.squeeze_time_s, 1e-6))
+            wanted = self.close_n + (wanted - self.close_n) * ramp
+        alpha = min(1.0, dt / max(c.grip_time_constant_s, 1e-6))
+        self.grip_n += (wanted - self.grip_n) * alpha
+        self.pads[:] = self._pad_forces(self.grip_n, sense)
+
+    def _pad_forces(self, grip_n: float, sense: HumanSense) -> np.ndarray:
+        """Thumb pushes ``grip_n``; the finger pads that touch share it (a finger that
+        misses the object keeps closing gently), so the sides balance."""
+        thr = self.c.contact_threshold_n
+        index, middle = sense.index_n > thr, sense.middle_n > thr
+        if index == middle:
+            return np.array([grip_n, 0.5 * grip_n, 0.5 * grip_n])
+        light = min(self.close_n, 0.5 * grip_n)
+        return np.array([grip_n, grip_n if index else light, grip_n if middle else light])
+
+    # ----------------------------------------------------------------- primitives
+
+    def _step_reach(self, t: float, dt: float, sense: HumanSense) -> None:
+        if self._transport(dt):
+            self._next(t)
+
+    def _approach_goal(self) -> np.ndarray:
+        """Where the palm would touch the expected face, plus the groping depth."""
+        g = self._grasp_point()
+        return np.array([self._front_x() - PALM_FACE_OFFSET_M - self.c.search_depth_m, g[1], g[2]])
+
+    def _approach(self, t: float, dt: float, sense: HumanSense, *, on_contact: str) -> None:
+        """Transport to the pre-pose, approach (−x) until the palm feels the object,
+        slide to the felt grasp point ("centre"), then enter ``on_contact``. Nothing
+        felt by ``search_depth_m`` past the expected axis → grope (re-aim)."""
+        if self.phase == "transport":
+            if self._transport(dt):
+                self.goal = self._approach_goal()
+                self.phase, self.t_phase = "approach", t
+            return
+        if self.phase == "centre":
+            # Palm on the object: slide over its face to the felt grasp point, then act.
+            g = self._grasp_point()
+            if self._move(np.array([self.target[0], g[1], g[2]]), _PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
+                self.phase, self.t_phase = on_contact, t
+            return
+        if self.phase != "approach":
+            return
+        if sense.palm_n > self.c.contact_threshold_n:
+            self.target = sense.grasp_pos_m.copy()
+            self.target[0] -= self.c.palm_contact_depth_m
+            self.phase, self.t_phase = "centre", t
+            return
+        if self._move(self.goal, _PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
+            self._regrope(t)
+
+    def _regrope(self, t: float) -> None:
+        """Nothing where expected: grope until the object is found (re-aim at it)."""
+        self.felt = False
+        self.aim_pos = self._truth_pos.copy()
+        self.aim_xmat = self._truth_xmat.copy()
+        self.pads[:] = -self.c.open_force_n
+        self.gripping = False
+        name = self.name
+        self.name = ""
+        self._start_again(name, t)
+
+    def _start_again(self, name: str, t: float) -> None:
+        self.name = name
+        v = self.draw.reach_speed_m_per_s
+        if name == "touch_from_below":
+            self._go(self._waypoints_to(self._below_prepose(), self._palm_up(), v), "transport", t)
+        else:
+            self._go(self._waypoints_to(self._front_prepose(), _PALM_FORWARD, v), "transport", t)
+
+    def _step_firm_grasp(self, t: float, dt: float, sense: HumanSense) -> None:
+        self._truth(sense)
+        if self.phase in ("transport", "approach", "centre"):
+            self._approach(t, dt, sense, on_contact="close")
+            if self.phase == "close":
+                self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
+                # Equal free closing speed of all pads: v = F / damping.
+                self.pads[:] = self.close_n
+            return
+        thr = self.c.contact_threshold_n
+        if self.phase == "close":
+            if sense.thumb_n > thr and sense.finger_n > thr:
+                self.gripping = True
+                self.grip_n = self.close_n
+                self.phase, self.t_phase = "squeeze", t
+            elif t - self.t_phase > self.c.close_timeout_s:
+                self._regrope(t)
+        elif self.phase == "squeeze":
+            if t - self.t_phase >= self.draw.squeeze_time_s:
+                self.phase, self.t_phase = "dwell", t
+        elif self.phase == "dwell" and t - self.t_phase >= self.draw.grasp_dwell_s:
+            self._next(t)
+
+    def _step_lateral_push(self, t: float, dt: float, sense: HumanSense) -> None:
+        self._truth(sense)
+        if self.phase in ("transport", "approach", "centre"):
+            self._approach(t, dt, sense, on_contact="press")
+            if self.phase == "press":
+                self.target[0] = sense.grasp_pos_m[0] - self.push_n / self.k
+            return
+        if self.phase == "press" and t - self.t_phase >= self.duration:
+            self.goal = self.target + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
+            self.phase, self.t_phase = "retreat", t
+        elif self.phase == "retreat":
+            if self._move(self.goal, self.rpy, self.draw.reach_speed_m_per_s, dt):
+                self._next(t)
+
+    def _step_touch_from_below(self, t: float, dt: float, sense: HumanSense) -> None:
+        self._truth(sense)
+        c = self.c
+        if self.phase == "transport":
+            if self._transport(dt):
+                b = self._below_prepose()
+                self.goal = b + np.array([0.0, 0.0, c.below_clearance_m + c.search_depth_m])
+                self.phase, self.t_phase = "rise", t
+            return
+        if self.phase == "rise":
+            if sense.palm_n > c.contact_threshold_n:
+                self.target = sense.grasp_pos_m.copy()
+                self.target[2] += self.preload_n / self.k
+                self.phase, self.t_phase = "press", t
+            elif self._move(self.goal, self._palm_up(), self.draw.approach_speed_m_per_s, dt):
+                self._regrope(t)
+        elif self.phase == "press" and t - self.t_phase >= self.duration:
+            self.goal = self.target - np.array([0.0, 0.0, 0.05])
+            self.phase, self.t_phase = "retreat", t
+        elif self.phase == "retreat":
+            if self._move(self.goal, self.rpy, self.draw.reach_speed_m_per_s, dt):
+                self._next(t)
+
+    def _step_upward_pull(self, t: float, dt: float, sense: HumanSense) -> None:
+        s = min(1.0, (t - self.t_phase) / max(self.rise_s, 1e-6))
+        if self.phase == "rise":
+            self.target = self.pull_base + (self.pull_top - self.pull_base) * s
+            if s >= 1.0:
+                self.phase, self.t_phase = "pull", t
+        elif self.phase == "pull":
+            if t - self.t_phase >= self.duration:
+                self.phase, self.t_phase = "lower", t
+        elif self.phase == "lower":
+            self.target = self.pull_top + (self.pull_base - self.pull_top) * s
+            if s >= 1.0:
+                self._next(t)
+
+    def _step_hold(self, t: float, dt: float, sense: HumanSense) -> None:
+        if t - self.t_phase >= self.duration:
+            self._next(t)
+
+    def _step_give_up(self, t: float, dt: float, sense: HumanSense) -> None:
+        return
+
+    def _truth(self, sense: HumanSense) -> None:
+        # Where groping would find the object (used only by _regrope).
+        self._truth_pos = sense.object_pos_m
+        self._truth_xmat = sense.object_xmat
+
+    # ----------------------------------------------------------------- reporting
+
+    @property
+    def behaviour(self) -> str:
+        """The primitive running now."""
+        return self.name
+
+    @property
+    def phase_name(self) -> str:
+        """``<primitive>.<phase>`` for recorders (e.g. ``firm_grasp.squeeze``)."""
+        return f"{self.name}.{self.phase}" if self.phase else self.name
+
+    @property
+    def grasping(self) -> bool:
+        """True once thumb and fingers have closed on the object."""
+        return self.gripping

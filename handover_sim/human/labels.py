@@ -1,0 +1,177 @@
+"""Ground truth of a handover from MuJoCo contact forces (DESIGN.md §5, "Ground truth").
+
+Firm grasp (what the paper's video raters judged), evaluated at the release instant:
+
+    T, F   the contacts of the thumb pad (T) and of the two finger pads (F) with the
+           object; n_c the unit normal from the hand into the object, N_c ≥ 0 its
+           normal force, µ_c its sliding friction (after MuJoCo's combination rule).
+    P_T = Σ_T N_c n_c,  P_F = Σ_F N_c n_c      net push of each side on the object
+    a   = (P_T − P_F) / ‖P_T − P_F‖            the squeeze axis
+    S   = min(P_T · a, −P_F · a)                squeeze both sides sustain along a (N)
+    θ   = angle between P_T and −P_F            (0° for perfectly opposed pushes)
+    µ   = min µ_c over T ∪ F
+    W   = m g                                   the object's weight (subtree mass)
+
+    firm ⇔ S > 0  ∧  θ ≤ 60°  ∧  2 µ S ≥ W
+
+i.e. the two sides press from opposing sides (within 60°) and the friction of the
+balanced part of the squeeze on both sides can carry the weight. The palm alone (a
+touch from below, a lateral push) is never firm, whatever it carries at that instant.
+
+Dropped (after release): within the settle window (1 s) the object moves more than
+5 cm relative to the hand (its origin, expressed in the hand's grasp frame, from its
+value at release), or touches the floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from handover_sim.human.hand import HumanHand
+
+GRAVITY_M_PER_S2 = 9.81
+#: Largest angle between the thumb's push and the reversed fingers' push (deg).
+MAX_OPPOSITION_ANGLE_DEG = 60.0
+#: Relative motion of the object in the hand that counts as a drop (m).
+DROP_DISTANCE_M = 0.05
+#: Settle window after the release (s).
+SETTLE_S = 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class FirmGraspDetails:
+    """The numbers behind a firm-grasp label (world frame, N)."""
+
+    firm: bool
+    thumb_push_n: np.ndarray
+    finger_push_n: np.ndarray
+    axis: np.ndarray
+    squeeze_n: float
+    opposition_angle_deg: float
+    friction: float
+    capacity_n: float
+    weight_n: float
+    n_thumb_contacts: int
+    n_finger_contacts: int
+    n_palm_contacts: int
+
+
+def _object_id(model: mujoco.MjModel, obj: int | str) -> int:
+    return model.body(obj).id if isinstance(obj, str) else int(obj)
+
+
+def is_firm_grasp_ground_truth(
+    model: mujoco.MjModel, data: mujoco.MjData, obj: int | str, hand: HumanHand
+) -> tuple[bool, FirmGraspDetails]:
+    """The firm-grasp label now (see the module docstring for the definition)."""
+    body = _object_id(model, obj)
+    contacts = hand.contacts(hand.object_geoms(body))
+    thumb = [c for c in contacts if c.part == "thumb" and c.normal_force_n > 0]
+    finger = [c for c in contacts if c.part == "finger" and c.normal_force_n > 0]
+    p_t = sum((c.normal_force_n * c.normal for c in thumb), np.zeros(3))
+    p_f = sum((c.normal_force_n * c.normal for c in finger), np.zeros(3))
+    weight = float(model.body_subtreemass[body]) * GRAVITY_M_PER_S2
+    diff = p_t - p_f
+    norm = float(np.linalg.norm(diff))
+    axis = diff / norm if norm > 0 else np.zeros(3)
+    squeeze = max(0.0, min(float(p_t @ axis), float(-p_f @ axis))) if thumb and finger else 0.0
+    nt, nf = float(np.linalg.norm(p_t)), float(np.linalg.norm(p_f))
+    if nt > 0 and nf > 0:
+        cos = float(np.clip(p_t @ (-p_f) / (nt * nf), -1.0, 1.0))
+        angle = math.degrees(math.acos(cos))
+    else:
+        angle = 180.0
+    mu = min((c.friction for c in thumb + finger), default=0.0)
+    capacity = 2.0 * mu * squeeze
+    firm = squeeze > 0.0 and angle <= MAX_OPPOSITION_ANGLE_DEG and capacity >= weight
+    return firm, FirmGraspDetails(
+        firm=firm,
+        thumb_push_n=p_t,
+        finger_push_n=p_f,
+        axis=axis,
+        squeeze_n=squeeze,
+        opposition_angle_deg=angle,
+        friction=mu,
+        capacity_n=capacity,
+        weight_n=weight,
+        n_thumb_contacts=len(thumb),
+        n_finger_contacts=len(finger),
+        n_palm_contacts=sum(1 for c in contacts if c.part == "palm"),
+    )
+
+
+def floor_geoms(model: mujoco.MjModel, names: tuple[str, ...] = ("floor",)) -> set[int]:
+    """Geoms named in ``names``; if none exists, every plane geom of the world body."""
+    found = set()
+    for name in names:
+        try:
+            found.add(model.geom(name).id)
+        except KeyError:
+            pass
+    if found:
+        return found
+    return {
+        g for g in range(model.ngeom)
+        if model.geom_bodyid[g] == 0 and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE
+    }
+
+
+class DropDetector:
+    """Watches the object after the release: ``dropped`` once it falls away or lands."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        obj: int | str,
+        hand: HumanHand,
+        *,
+        distance_m: float = DROP_DISTANCE_M,
+        settle_s: float = SETTLE_S,
+        floor: set[int] | None = None,
+    ) -> None:
+        self.model, self.hand = model, hand
+        self.body = _object_id(model, obj)
+        self.object_geoms = hand.object_geoms(self.body)
+        self.floor = floor if floor is not None else floor_geoms(model)
+        self.distance_m, self.settle_s = distance_m, settle_s
+        self.t_release: float | None = None
+        self.dropped = False
+        self.reason = ""
+        self.t_dropped: float | None = None
+        self.max_displacement_m = 0.0
+
+    def _in_hand(self, data: mujoco.MjData) -> np.ndarray:
+        rot = self.hand.hand_xmat()
+        return rot.T @ (data.xpos[self.body] - self.hand.grasp_position())
+
+    def start(self, data: mujoco.MjData, t_s: float) -> None:
+        """Call at the release instant."""
+        self.t_release = float(t_s)
+        self.ref = self._in_hand(data)
+
+    @property
+    def done(self) -> bool:
+        """True when the settle window has passed (or the object already dropped)."""
+        return self.dropped or (self.t_release is not None and self._t_last - self.t_release >= self.settle_s)
+
+    def update(self, data: mujoco.MjData, t_s: float) -> bool:
+        """Check now; returns ``dropped``."""
+        self._t_last = float(t_s)
+        if self.t_release is None or self.dropped or t_s - self.t_release > self.settle_s:
+            return self.dropped
+        displacement = float(np.linalg.norm(self._in_hand(data) - self.ref))
+        self.max_displacement_m = max(self.max_displacement_m, displacement)
+        if displacement > self.distance_m:
+            self.dropped, self.reason, self.t_dropped = True, "fell_from_hand", float(t_s)
+            return True
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 in self.floor and g2 in self.object_geoms) or (g2 in self.floor and g1 in self.object_geoms):
+                self.dropped, self.reason, self.t_dropped = True, "floor", float(t_s)
+                return True
+        return False
