@@ -3,7 +3,8 @@ flag; `handover-sim robot --check` prints them and the tests assert on them.
 
 The references are independent of the MJCF: the modified-DH table of the FR3, m·g of
 the weighed subtree, the applied test force, and the paper's planning model
-v̇ = D(u − v) + Λ⁻¹f integrated on its own.
+v̇ = D(u − v) + Λ⁻¹f integrated on its own with the active-sensing planner's step, so
+the check also shows the planner predicts the simulated robot.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import mujoco
 import numpy as np
 
 from handover_sim import paths
-from handover_sim.controller import clip_velocity
+from handover_sim.closed_loop import LoopGains, closed_loop_step
 from handover_sim.controller_config import ControllerConfig
 from handover_sim.rig import RobotRig
 from handover_sim.robot import ARM_JOINTS, GRAVITY, load_model
@@ -207,15 +208,14 @@ def integrate_planning_model(
     force_n: np.ndarray, mass: np.ndarray, steps: int, dt: float,
 ) -> np.ndarray:
     """Paper eqs. (reference-dynamics), (velocity-dynamics), (robot-dynamics) with a
-    known force, integrated on their own; returns the velocity trace (steps × 3)."""
-    q, v, r = q0.copy(), v0.copy(), r0.copy()
-    accel_f = np.linalg.solve(mass, force_n)
+    known constant force, integrated on their own with the planner's discrete step
+    (`closed_loop_step`); returns the velocity trace (steps × 3)."""
+    gains = LoopGains.from_controller(config, dt_s=dt)
+    inv_mass = np.linalg.inv(mass)
+    r, q, v = r0.copy(), q0.copy(), v0.copy()
     trace = np.empty((steps, 3))
     for i in range(steps):
-        r += dt * config.alpha_per_s * (target - r)
-        u = clip_velocity(config.position_gain_per_s * (r - q), config.max_velocity_mps)
-        v = v + dt * (config.velocity_damping_per_s * (u - v) + accel_f)
-        q = q + dt * v
+        r, q, v, _ = closed_loop_step(r, q, v, target, lambda u: force_n, inv_mass, gains)
         trace[i] = v
     return trace
 
