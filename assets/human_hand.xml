@@ -18,7 +18,7 @@
   with the participant's values, derived from the compiled masses.
 
   Effective mass along each slide = mass of everything it moves:
-  x: 0.01 (arm_y) + 0.01 (arm_z) + 2 × 0.01 (yaw, pitch bodies) + 0.81 (palm) +
+  x: 0.01 (arm_y) + 0.01 (arm_z) + 2 × 0.01 (yaw, roll bodies) + 0.81 (palm) +
   3 × 0.05 (pads) = 1.01 kg; y: 1.00 kg; z: 0.99 kg. All moving bodies have
   gravcomp = 1, so the hand floats at its target and every vertical force it exerts is
   an impedance force.
@@ -52,12 +52,13 @@
         <position kp="400" kv="40" ctrllimited="true"/>
       </default>
       <default class="arm_hinge">
-        <joint type="hinge" limited="true" range="-1.9 1.9"/>
+        <!-- Armature 1e-4 kg·m² (≈ 5 % of the hand's inertia) keeps the wrist well conditioned. -->
+        <joint type="hinge" limited="true" range="-1.9 1.9" armature="1e-4"/>
         <position kp="5" kv="0.22" ctrllimited="true" ctrlrange="-1.9 1.9"/>
       </default>
       <default class="pad">
         <!-- Open at q = 0 (inner face 0.085 m from the grasp centre), closed at 0.085. -->
-        <joint type="slide" range="0 0.085" damping="10"/>
+        <joint type="slide" range="0 0.085" damping="10" solreflimit="0.004 1"/>
         <motor ctrllimited="true" ctrlrange="-5 80" forcelimited="true" forcerange="-5 80"/>
       </default>
     </default>
@@ -79,13 +80,19 @@
             <body name="wrist_yaw" gravcomp="1">
               <inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
               <joint name="yaw" class="arm_hinge" axis="0 0 1"/>
-              <body name="wrist_pitch" gravcomp="1">
+              <body name="wrist_roll" gravcomp="1">
                 <inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>
-                <joint name="pitch" class="arm_hinge" axis="0 1 0"/>
+                <joint name="roll" class="arm_hinge" axis="1 0 0"/>
+                <!-- Pitch is the innermost hinge: palm up (pitch ≈ 90°) is then not the
+                     gimbal singularity (that is the middle joint, roll, at ±90°). -->
                 <body name="hand" gravcomp="1">
-                  <joint name="roll" class="arm_hinge" axis="1 0 0"/>
-                  <!-- Palm: 0.024 × 0.09 × 0.09 m, 0.81 kg, its face 0.035 m behind the grasp centre. -->
-                  <inertial pos="0.047 0 0" mass="0.81" diaginertia="1.09e-3 5.86e-4 5.86e-4"/>
+                  <joint name="pitch" class="arm_hinge" axis="0 1 0"/>
+                  <!-- Palm: 0.024 × 0.09 × 0.09 m, its face 0.035 m behind the grasp centre.
+                       The hand's 0.81 kg is lumped at the grasp centre (the wrist's rotation
+                       centre), so a push there meets the same ≈ 1 kg in every direction
+                       instead of turning the hand; the inertia is the palm box's about that
+                       point: Iyy = Izz = 5.86e-4 + 0.81 · 0.047² = 2.38e-3 kg·m². -->
+                  <inertial pos="0 0 0" mass="0.81" diaginertia="1.09e-3 2.38e-3 2.38e-3"/>
                   <geom name="palm" class="collision" type="box" size="0.012 0.045 0.045" pos="0.047 0 0"/>
                   <geom name="palm_visual" class="visual" type="box" size="0.012 0.045 0.045" pos="0.047 0 0"/>
                   <geom name="forearm_visual" class="visual" type="capsule" size="0.03"

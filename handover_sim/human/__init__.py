@@ -14,7 +14,7 @@ Run-time loop (driven by the trial runner)::
 from handover_sim.human.agent import HumanAgent, ObjectFacts, TrialDraw
 from handover_sim.human.behaviours import BEHAVIOURS, OVERRIDES, BehaviourLibrary, Range, load_behaviours
 from handover_sim.human.hand import HandCommand, HandContact, HandParams, HumanHand, HumanSense, add_human_hand
-from handover_sim.human.labels import DropDetector, FirmGraspDetails, is_firm_grasp_ground_truth
+from handover_sim.human.labels import DropDetector, FirmGraspDetails, FirmGraspLabeler, is_firm_grasp_ground_truth
 from handover_sim.human.population import (
     ParticipantProfile,
     draw_participants,
@@ -29,6 +29,7 @@ __all__ = [
     "BehaviourLibrary",
     "DropDetector",
     "FirmGraspDetails",
+    "FirmGraspLabeler",
     "HandCommand",
     "HandContact",
     "HandParams",

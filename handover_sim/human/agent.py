@@ -246,7 +246,9 @@ class HumanAgent:
         the hand's z axis (cos t, 0, sin t) and its x axis (sin t, 0, −cos t)."""
         centre = self._region_centre()
         t = self.tilt_rad
-        edge = np.array([centre[0] + self.offset_m, centre[1], self._bottom_z() - self.c.below_clearance_m])
+        # The edge stays under the bottom: at most 80 % of the region's half depth out.
+        offset = min(self.offset_m, 0.8 * self._half_extents()[0])
+        edge = np.array([centre[0] + offset, centre[1], self._bottom_z() - self.c.below_clearance_m])
         face = edge - PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, math.sin(t)])
         return face - PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, -math.cos(t)])
 

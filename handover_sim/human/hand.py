@@ -7,8 +7,9 @@ the pad forces (``apply``), and reads back what the human feels (``sense``) and 
 contact forces of the hand on the object (``contacts``, for the ground-truth labels).
 
 Frames: world axes throughout. The target pose is the grasp centre (site ``grasp``)
-position and the wrist angles (yaw about z, pitch about y, roll about x, rad, applied
-in that order); at zero angles the palm faces −x and the pads close along y.
+position and the wrist angles yaw, pitch, roll (rad; the hinge chain is yaw about z,
+then roll about x, then pitch about the hand's y: R = Rz(yaw) Rx(roll) Ry(pitch)); at
+zero angles the palm faces −x and the pads close along y.
 """
 
 from __future__ import annotations

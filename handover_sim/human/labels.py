@@ -14,6 +14,9 @@ Firm grasp (what the paper's video raters judged), evaluated at the release inst
 
     firm ⇔ S > 0  ∧  θ ≤ 60°  ∧  2 µ S ≥ W
 
+``FirmGraspLabeler`` evaluates it on P_T, P_F averaged over the last 20 ms before the
+release (the trial's label); ``is_firm_grasp_ground_truth`` on one instant.
+
 i.e. the two sides press from opposing sides (within 60°) and the friction of the
 balanced part of the squeeze on both sides can carry the weight. The palm alone (a
 touch from below, a lateral push) is never firm, whatever it carries at that instant.
@@ -64,44 +67,75 @@ def _object_id(model: mujoco.MjModel, obj: int | str) -> int:
     return model.body(obj).id if isinstance(obj, str) else int(obj)
 
 
-def is_firm_grasp_ground_truth(
-    model: mujoco.MjModel, data: mujoco.MjData, obj: int | str, hand: HumanHand
-) -> tuple[bool, FirmGraspDetails]:
-    """The firm-grasp label now (see the module docstring for the definition)."""
-    body = _object_id(model, obj)
-    contacts = hand.contacts(hand.object_geoms(body))
+def _pushes(model: mujoco.MjModel, data: mujoco.MjData, body: int, hand: HumanHand, geoms: set[int]):
+    contacts = hand.contacts(geoms)
     thumb = [c for c in contacts if c.part == "thumb" and c.normal_force_n > 0]
     finger = [c for c in contacts if c.part == "finger" and c.normal_force_n > 0]
     p_t = sum((c.normal_force_n * c.normal for c in thumb), np.zeros(3))
     p_f = sum((c.normal_force_n * c.normal for c in finger), np.zeros(3))
-    weight = float(model.body_subtreemass[body]) * GRAVITY_M_PER_S2
+    mu = min((c.friction for c in thumb + finger), default=math.inf)
+    counts = (len(thumb), len(finger), sum(1 for c in contacts if c.part == "palm"))
+    return p_t, p_f, mu, counts
+
+
+def _decide(p_t: np.ndarray, p_f: np.ndarray, mu: float, weight: float, counts) -> FirmGraspDetails:
     diff = p_t - p_f
     norm = float(np.linalg.norm(diff))
     axis = diff / norm if norm > 0 else np.zeros(3)
-    squeeze = max(0.0, min(float(p_t @ axis), float(-p_f @ axis))) if thumb and finger else 0.0
     nt, nf = float(np.linalg.norm(p_t)), float(np.linalg.norm(p_f))
-    if nt > 0 and nf > 0:
-        cos = float(np.clip(p_t @ (-p_f) / (nt * nf), -1.0, 1.0))
-        angle = math.degrees(math.acos(cos))
-    else:
-        angle = 180.0
-    mu = min((c.friction for c in thumb + finger), default=0.0)
+    squeeze = max(0.0, min(float(p_t @ axis), float(-p_f @ axis))) if nt > 0 and nf > 0 else 0.0
+    angle = math.degrees(math.acos(float(np.clip(p_t @ (-p_f) / (nt * nf), -1.0, 1.0)))) if nt > 0 and nf > 0 else 180.0
+    mu = 0.0 if not math.isfinite(mu) else mu
     capacity = 2.0 * mu * squeeze
     firm = squeeze > 0.0 and angle <= MAX_OPPOSITION_ANGLE_DEG and capacity >= weight
-    return firm, FirmGraspDetails(
-        firm=firm,
-        thumb_push_n=p_t,
-        finger_push_n=p_f,
-        axis=axis,
-        squeeze_n=squeeze,
-        opposition_angle_deg=angle,
-        friction=mu,
-        capacity_n=capacity,
-        weight_n=weight,
-        n_thumb_contacts=len(thumb),
-        n_finger_contacts=len(finger),
-        n_palm_contacts=sum(1 for c in contacts if c.part == "palm"),
+    return FirmGraspDetails(
+        firm=firm, thumb_push_n=p_t, finger_push_n=p_f, axis=axis, squeeze_n=squeeze,
+        opposition_angle_deg=angle, friction=mu, capacity_n=capacity, weight_n=weight,
+        n_thumb_contacts=counts[0], n_finger_contacts=counts[1], n_palm_contacts=counts[2],
     )
+
+
+def is_firm_grasp_ground_truth(
+    model: mujoco.MjModel, data: mujoco.MjData, obj: int | str, hand: HumanHand
+) -> tuple[bool, FirmGraspDetails]:
+    """The firm-grasp label from this instant's contacts (see the module docstring).
+
+    One solver step can redistribute a box–box contact over fewer points; for the label
+    of a trial prefer ``FirmGraspLabeler``, which averages the pushes over 20 ms.
+    """
+    body = _object_id(model, obj)
+    p_t, p_f, mu, counts = _pushes(model, data, body, hand, hand.object_geoms(body))
+    details = _decide(p_t, p_f, mu, float(model.body_subtreemass[body]) * GRAVITY_M_PER_S2, counts)
+    return details.firm, details
+
+
+class FirmGraspLabeler:
+    """The firm-grasp label over a short window: call ``update`` every physics step and
+    ``label`` at the release instant. P_T and P_F are averaged over the last
+    ``window_s`` (the contact set of a resting grasp flickers between solver steps; a
+    video rater sees the average), µ is the smallest seen in the window."""
+
+    def __init__(self, model: mujoco.MjModel, obj: int | str, hand: HumanHand, *, window_s: float = 0.02) -> None:
+        self.model, self.hand = model, hand
+        self.body = _object_id(model, obj)
+        self.geoms = hand.object_geoms(self.body)
+        self.weight_n = float(model.body_subtreemass[self.body]) * GRAVITY_M_PER_S2
+        self.n = max(1, int(round(window_s / model.opt.timestep)))
+        self._rows: list[tuple[np.ndarray, np.ndarray, float, tuple[int, int, int]]] = []
+
+    def update(self, data: mujoco.MjData) -> None:
+        self._rows.append(_pushes(self.model, data, self.body, self.hand, self.geoms))
+        if len(self._rows) > self.n:
+            self._rows.pop(0)
+
+    def label(self) -> tuple[bool, FirmGraspDetails]:
+        if not self._rows:
+            raise ValueError("FirmGraspLabeler.label() before any update()")
+        p_t = np.mean([r[0] for r in self._rows], axis=0)
+        p_f = np.mean([r[1] for r in self._rows], axis=0)
+        mu = min(r[2] for r in self._rows)
+        details = _decide(p_t, p_f, mu, self.weight_n, self._rows[-1][3])
+        return details.firm, details
 
 
 def floor_geoms(model: mujoco.MjModel, names: tuple[str, ...] = ("floor",)) -> set[int]:

@@ -1,0 +1,53 @@
+"""Shared fixtures of the human-receiver tests."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from handover_sim.human.behaviours import Range, load_behaviours
+from handover_sim.human.population import load_participants
+from tests.human.standin import catalogue, fixed_profile
+
+
+def _fixed(value: float) -> Range:
+    return Range(lo=value, hi=value)
+
+
+@pytest.fixture(scope="session")
+def library():
+    return load_behaviours()
+
+
+@pytest.fixture(scope="session")
+def pilot(library):
+    return load_participants("pilot", library=library)
+
+
+@pytest.fixture(scope="session")
+def person(pilot):
+    """A deterministic participant (every range collapsed to its midpoint), K = 400 N/m."""
+    return fixed_profile(pilot["X03"], stiffness_n_per_m=400.0, damping_ratio=1.0)
+
+
+@pytest.fixture(scope="session")
+def quick_person(person):
+    """``person`` moving at the top of the library's speeds with short dwells, so the
+    registry-wide physics tests stay fast. Forces and impedance are unchanged."""
+    return replace(
+        person,
+        reach=replace(person.reach, speed_m_per_s=_fixed(0.6), approach_speed_m_per_s=_fixed(0.15),
+                      error_sigma_m=_fixed(0.01)),
+        firm_grasp=replace(person.firm_grasp, grip_speed_m_per_s=_fixed(0.3), squeeze_time_s=_fixed(0.1),
+                           dwell_s=_fixed(0.2)),
+        touch_from_below=replace(person.touch_from_below, duration_s=_fixed(0.5)),
+        lateral_push=replace(person.lateral_push, duration_s=_fixed(0.5)),
+        upward_pull=replace(person.upward_pull, rise_time_s=_fixed(0.2), hold_s=_fixed(0.5)),
+    )
+
+
+@pytest.fixture(scope="session")
+def objects():
+    """The object catalogue (None while the objects package is unavailable)."""
+    return catalogue()

@@ -1,0 +1,109 @@
+"""The behaviour state machine: plans drawn from the profile, overrides, patience,
+determinism (same seed same trajectory, different seeds different timings), and that
+the agent moves only targets (no applied forces)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handover_sim.errors import ConfigError
+from handover_sim.human.agent import HumanAgent, ObjectFacts
+from handover_sim.human.hand import HumanSense
+from tests.human.standin import FALLBACK, StandIn, box_facts
+
+FACTS = box_facts(FALLBACK["medium"])
+OBJECT_POS = np.array([0.55, 0.0, 0.9])
+
+
+def _no_touch(t: float, hand: np.ndarray) -> HumanSense:
+    return HumanSense(
+        t_s=t, grasp_pos_m=hand, hand_xmat=np.eye(3), palm_n=0.0, thumb_n=0.0, finger_n=0.0, index_n=0.0,
+        middle_n=0.0, force_on_hand_n=np.zeros(3), object_pos_m=OBJECT_POS, object_xmat=np.eye(3),
+        touching_other=False,
+    )
+
+
+def _agent(profile, library, seed, **kw) -> HumanAgent:
+    agent = HumanAgent(profile, library, FACTS, np.random.default_rng(seed), **kw)
+    agent.reset(t_s=0.0, hand_pos_m=np.array([0.9, 0.0, 0.85]), object_pos_m=OBJECT_POS)
+    return agent
+
+
+def test_overrides_fix_the_plan(person, library):
+    assert _agent(person, library, 0, behaviour="firm_grasp").draw.plan == ("reach", "firm_grasp")
+    assert _agent(person, library, 0, behaviour="upward_pull").draw.plan == ("reach", "firm_grasp", "upward_pull")
+    assert _agent(person, library, 0, behaviour="touch_from_below").draw.plan == ("reach", "touch_from_below")
+    assert _agent(person, library, 0, behaviour="lateral_push").draw.plan == ("reach", "lateral_push")
+    with pytest.raises(ConfigError, match="unknown behaviour override 'juggle'"):
+        HumanAgent(person, library, FACTS, np.random.default_rng(0), behaviour="juggle")
+
+
+def test_plans_follow_the_profile_tendencies(pilot, library):
+    explorer = pilot["X02"]  # from_below style
+    direct = pilot["X03"]
+    n = 600
+    first = [_agent(explorer, library, s).draw.plan[1] for s in range(n)]
+    share = first.count("touch_from_below") / n
+    # Binomial: 3 σ ≈ 0.055 at p ≈ 0.7, n = 600.
+    assert share == pytest.approx(explorer.tendencies.p_touch_from_below, abs=0.06)
+    assert first.count("lateral_push") / n == pytest.approx(explorer.tendencies.p_lateral_push, abs=0.04)
+    assert [_agent(direct, library, s).draw.plan[1] for s in range(200)].count("firm_grasp") >= 170
+    for s in range(200):
+        plan = _agent(explorer, library, s).draw.plan
+        assert plan[0] == "reach" and plan[-1] == "firm_grasp" and len(plan) <= 5
+
+
+def test_trial_values_lie_in_the_persons_ranges(pilot, library):
+    p = pilot["X01"]
+    for seed in range(50):
+        d = _agent(p, library, seed).draw
+        assert p.give_up.patience_s.lo <= d.patience_s <= p.give_up.patience_s.hi
+        assert p.firm_grasp.grip_load_ratio.lo <= d.grip_load_ratio <= p.firm_grasp.grip_load_ratio.hi
+        assert abs(d.weight_estimate_n / (FACTS.mass_kg * 9.81) - 1.0) <= library.agent.weight_estimate_error
+
+
+def test_patience_exceeded_requests_intervention(person, library):
+    """Never touched (nothing there): the person gropes, then gives up at its patience."""
+    agent = _agent(person, library, 3, behaviour="firm_grasp")
+    hand = np.array([0.9, 0.0, 0.85])
+    t, dt = 0.0, 0.005
+    while not agent.intervention and t < 40.0:
+        t += dt
+        command = agent.step(t, _no_touch(t, hand))
+        hand = command.target_pos_m  # a perfectly tracking hand
+    assert agent.intervention
+    assert agent.sequence[-1] == "give_up"
+    assert agent.events[-1][0] == pytest.approx(agent.draw.patience_s, abs=dt)
+    assert agent.draw.patience_s == pytest.approx(np.mean(person.give_up.patience_s.as_list()))
+
+
+def _trajectory(profile, library, seed: int, seconds: float = 3.0):
+    s = StandIn(FALLBACK["medium"], profile, library, seed=seed)
+    rows = []
+    for _ in range(int(seconds / 0.01)):
+        s.step(10)
+        rows.append(np.concatenate([s.agent.target, s.agent.rpy, s.agent.pads, s.data.qpos]))
+    assert not s.data.xfrc_applied.any() and not s.data.qfrc_applied.any()  # only contacts push
+    return np.array(rows), list(s.agent.events)
+
+
+def test_same_seed_same_trajectory_different_seed_different_timing(pilot, library):
+    explorer = pilot["X02"]
+    a, events_a = _trajectory(explorer, library, seed=11)
+    b, events_b = _trajectory(explorer, library, seed=11)
+    c, events_c = _trajectory(explorer, library, seed=12)
+    np.testing.assert_array_equal(a, b)
+    assert events_a == events_b
+    assert not np.array_equal(a, c)
+    # Same plan or not, the timing of behaviour changes differs between the seeds.
+    assert [t for t, _ in events_a] != [t for t, _ in events_c]
+
+
+def test_object_facts_from_catalogue(objects):
+    if objects is None:
+        pytest.skip("object catalogue not available")
+    facts = ObjectFacts.from_spec(objects["mug"])
+    lo, hi = facts.human_z_m
+    assert facts.mass_kg == objects["mug"].mass_kg
+    assert lo <= facts.region_centre_m[2] <= hi

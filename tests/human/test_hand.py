@@ -1,0 +1,185 @@
+"""The hand + impedance-arm model: compiles alone, steps cleanly, has the stiffness and
+effective mass it claims, and keeps its names and gains when attached to a scene."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from handover_sim.human.hand import (
+    ARM_ACTUATORS,
+    FINGER_DAMPING_N_S_PER_M,
+    PALM_FACE_OFFSET_M,
+    PALM_HALF_HEIGHT_M,
+    HandCommand,
+    HandParams,
+    HumanHand,
+    add_human_hand,
+    hand_mjcf,
+    joint_inertia,
+)
+
+PARAMS = HandParams(
+    stiffness_n_per_m=350.0,
+    damping_ratio=1.0,
+    rot_stiffness_nm_per_rad=4.0,
+    shoulder_pos_m=(1.1, 0.05, 1.35),
+    rest_offset_m=(-0.2, 0.0, -0.45),
+)
+
+
+def _scene(params: HandParams = PARAMS) -> mujoco.MjModel:
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.05])
+    add_human_hand(spec, params)
+    return spec.compile()
+
+
+def _push_at_grasp(model, data, hand: HumanHand, axis: int, force_n: float) -> None:
+    """A test force at the grasp centre (the wrist's rotation centre: no torque)."""
+    data.qfrc_applied[:] = 0.0
+    f = np.zeros(3)
+    f[axis] = force_n
+    mujoco.mj_applyFT(model, data, f, np.zeros(3), hand.grasp_position(), model.body("human_hand").id,
+                      data.qfrc_applied)
+
+
+def test_standalone_compiles_and_steps_without_warnings():
+    model = mujoco.MjModel.from_xml_path(str(hand_mjcf()))
+    data = mujoco.MjData(model)
+    data.ctrl[model.actuator("x").id] = -0.2
+    data.ctrl[model.actuator("pitch").id] = 1.2
+    data.ctrl[[model.actuator(n).id for n in ("thumb", "index", "middle")]] = 5.0
+    for _ in range(2000):
+        mujoco.mj_step(model, data)
+    assert sum(w.number for w in data.warning) == 0
+    assert np.all(np.isfinite(data.qpos))
+    # It went where it was told: 0.2 m along −x, pitched 1.2 rad, pads closed.
+    assert data.qpos[model.jnt_qposadr[model.joint("x").id]] == pytest.approx(-0.2, abs=1e-3)
+    assert data.qpos[model.jnt_qposadr[model.joint("pitch").id]] == pytest.approx(1.2, abs=1e-2)
+    assert data.qpos[model.jnt_qposadr[model.joint("thumb").id]] == pytest.approx(0.085, abs=2e-3)
+
+
+def test_every_element_is_named():
+    model = mujoco.MjModel.from_xml_path(str(hand_mjcf()))
+    for kind, count in ((mujoco.mjtObj.mjOBJ_BODY, model.nbody), (mujoco.mjtObj.mjOBJ_JOINT, model.njnt),
+                        (mujoco.mjtObj.mjOBJ_GEOM, model.ngeom), (mujoco.mjtObj.mjOBJ_SITE, model.nsite),
+                        (mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)):
+        for i in range(count):
+            assert mujoco.mj_id2name(model, kind, i), (kind, i)
+
+
+def test_agent_geometry_constants_match_the_model():
+    model = mujoco.MjModel.from_xml_path(str(hand_mjcf()))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    palm = model.geom("palm")
+    grasp = data.site_xpos[model.site("grasp").id]
+    palm_face_x = data.geom_xpos[palm.id][0] - palm.size[0]
+    assert palm_face_x - grasp[0] == pytest.approx(PALM_FACE_OFFSET_M, abs=1e-9)
+    assert palm.size[2] == pytest.approx(PALM_HALF_HEIGHT_M)
+    for pad in ("thumb", "index", "middle"):
+        assert model.dof_damping[model.jnt_dofadr[model.joint(pad).id]] == pytest.approx(FINGER_DAMPING_N_S_PER_M)
+
+
+def test_attached_hand_has_participant_gains_and_prefixed_names():
+    model = _scene()
+    inertia = joint_inertia(model, "human_")
+    for name in ARM_ACTUATORS:
+        act = model.actuator("human_" + name)
+        kp = PARAMS.stiffness_n_per_m if name in "xyz" else PARAMS.rot_stiffness_nm_per_rad
+        assert act.gainprm[0] == pytest.approx(kp)
+        assert -act.biasprm[1] == pytest.approx(kp)
+        assert -act.biasprm[2] == pytest.approx(2.0 * math.sqrt(kp * inertia[name]))  # critical, ζ = 1
+    # Arm base at the shoulder; the hand rests at shoulder + rest offset.
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    np.testing.assert_allclose(hand.rest_pos_m, np.add(PARAMS.shoulder_pos_m, PARAMS.rest_offset_m), atol=1e-12)
+
+
+def test_effective_mass_is_about_one_kilogram():
+    model = _scene()
+    inertia = joint_inertia(model, "human_")
+    for axis in "xyz":
+        assert inertia[axis] == pytest.approx(1.0, abs=0.02)
+    # Dynamically: a 2 N push along x (through the palm's centre of mass, so the wrist
+    # does not turn) accelerates the gravity-compensated hand at F / m.
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    hand.reset()
+    mujoco.mj_forward(model, data)
+    _push_at_grasp(model, data, hand, 0, 2.0)  # test force only: the agent never applies any
+    mujoco.mj_forward(model, data)
+    assert 2.0 / data.qacc[model.jnt_dofadr[model.joint("human_x").id]] == pytest.approx(1.0, abs=0.02)
+    # Operational-space mass Λ = (J M⁻¹ Jᵀ)⁻¹ at the grasp centre: ≈ 1 kg along x and z;
+    # along y the pads (3 × 0.05 kg on their own damped slides) need not follow, 0.85 kg.
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jac, None, model.site("human_grasp").id)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    lam = np.linalg.inv(jac @ np.linalg.solve(full, jac.T))
+    np.testing.assert_allclose(np.diag(lam), [1.0, 0.85, 0.99], atol=0.02)
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_static_stiffness_equals_kp(axis):
+    model = _scene()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    hand.reset()
+    mujoco.mj_forward(model, data)
+    p0 = hand.grasp_position()
+    force = 3.0
+    for _ in range(3000):
+        _push_at_grasp(model, data, hand, axis, force)  # test force only
+        mujoco.mj_step(model, data)
+    deflection = hand.grasp_position()[axis] - p0[axis]
+    assert force / deflection == pytest.approx(PARAMS.stiffness_n_per_m, rel=0.05)
+    assert sum(w.number for w in data.warning) == 0
+
+
+def test_apply_sets_targets_and_pad_forces():
+    model = _scene()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    target = hand.rest_pos_m + np.array([-0.1, 0.02, 0.05])
+    hand.apply(HandCommand(target_pos_m=target, target_rpy_rad=np.array([0.1, 0.2, 0.0]),
+                           pad_force_n=np.array([6.0, 3.0, 3.0])))
+    for _ in range(3000):
+        mujoco.mj_step(model, data)
+    np.testing.assert_allclose(hand.grasp_position(), target, atol=2e-3)
+    assert data.ctrl[model.actuator("human_thumb").id] == 6.0
+    np.testing.assert_allclose(hand.pad_closure_m(), 0.085, atol=2e-3)
+
+
+def test_contact_force_sign_on_object():
+    """A box resting on the palm-up hand: the hand pushes it up with its weight."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    add_human_hand(spec, PARAMS)
+    rest = np.add(PARAMS.shoulder_pos_m, PARAMS.rest_offset_m)
+    # Palm up (pitch π/2): the palm face is PALM_FACE_OFFSET_M below the grasp centre.
+    top = rest[2] - PALM_FACE_OFFSET_M
+    body = spec.worldbody.add_body(name="object", pos=[rest[0], rest[1], top + 0.0101])
+    body.add_freejoint(name="object_joint")
+    body.add_geom(name="object_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.02, 0.01], mass=0.2)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    command = hand.rest_command()
+    hand.apply(HandCommand(target_pos_m=command.target_pos_m, target_rpy_rad=np.array([0.0, math.pi / 2, 0.0]),
+                           pad_force_n=command.pad_force_n))
+    data.qpos[model.jnt_qposadr[model.joint("human_pitch").id]] = math.pi / 2
+    for _ in range(1500):
+        mujoco.mj_step(model, data)
+    contacts = hand.contacts(hand.object_geoms("object"))
+    total = sum((c.force_n for c in contacts), np.zeros(3))
+    assert {c.part for c in contacts} == {"palm"}
+    assert total[2] == pytest.approx(0.2 * 9.81, rel=0.02)
+    sense = hand.sense("object", data.time)
+    assert sense.palm_n == pytest.approx(0.2 * 9.81, rel=0.02)
+    assert sense.force_on_hand_n[2] == pytest.approx(-0.2 * 9.81, rel=0.02)

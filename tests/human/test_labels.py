@@ -1,0 +1,63 @@
+"""The ground-truth definitions on hand-made inputs, and the drop detector on free fall."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from handover_sim.human.hand import HandParams, HumanHand, add_human_hand
+from handover_sim.human.labels import DropDetector, _decide
+
+Y = np.array([0.0, 1.0, 0.0])
+
+
+def test_opposed_squeeze_with_enough_friction_is_firm():
+    # Thumb pushes +y with 5 N, fingers −y with 5 N: S = 5, capacity 2 · 0.4 · 5 = 4 N.
+    d = _decide(5.0 * Y, -5.0 * Y, 0.4, 3.9, (4, 8, 2))
+    assert d.firm and d.squeeze_n == pytest.approx(5.0) and d.capacity_n == pytest.approx(4.0)
+    assert d.opposition_angle_deg == pytest.approx(0.0)
+    assert not _decide(5.0 * Y, -5.0 * Y, 0.4, 4.1, (4, 8, 2)).firm  # weight above capacity
+
+
+def test_unbalanced_squeeze_counts_only_the_balanced_part():
+    d = _decide(8.0 * Y, -2.0 * Y, 0.5, 2.5, (1, 1, 0))
+    assert d.squeeze_n == pytest.approx(2.0) and not d.firm  # 2 · 0.5 · 2 = 2 N < 2.5 N
+
+
+def test_one_side_or_non_opposed_pushes_are_not_firm():
+    assert not _decide(5.0 * Y, np.zeros(3), 1.0, 0.1, (4, 0, 1)).firm  # thumb only (lateral push)
+    assert not _decide(np.zeros(3), np.zeros(3), 1.0, 0.1, (0, 0, 4)).firm  # palm only (touch from below)
+    x = np.array([1.0, 0.0, 0.0])
+    d = _decide(5.0 * Y, -5.0 * x, 1.0, 0.1, (2, 2, 0))  # 90° apart
+    assert d.opposition_angle_deg == pytest.approx(90.0) and not d.firm
+    tilted = np.array([0.0, np.cos(np.radians(50)), np.sin(np.radians(50))])
+    assert _decide(5.0 * Y, -5.0 * tilted, 1.0, 0.1, (2, 2, 0)).firm  # 50° ≤ 60°
+
+
+def test_drop_detector_free_fall_and_floor():
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.05])
+    add_human_hand(spec, HandParams(stiffness_n_per_m=400, damping_ratio=1, rot_stiffness_nm_per_rad=5,
+                                    shoulder_pos_m=(1.1, 0, 1.3), rest_offset_m=(-0.2, 0, -0.45)))
+    for name, z in (("object", 1.0), ("low", 0.03)):
+        body = spec.worldbody.add_body(name=name, pos=[0.5, 0.0, z])
+        body.add_freejoint(name=f"{name}_joint")
+        body.add_geom(name=f"{name}_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, 0.02, 0.02], mass=0.1)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    hand.reset()
+    mujoco.mj_forward(model, data)
+    fall, land = DropDetector(model, "object", hand), DropDetector(model, "low", hand)
+    fall.start(data, data.time)
+    land.start(data, data.time)
+    while data.time < 0.5 and not fall.dropped:
+        mujoco.mj_step(model, data)
+        fall.update(data, data.time)
+        land.update(data, data.time)
+    # 5 cm of free fall takes √(2 · 0.05 / 9.81) = 0.101 s.
+    assert fall.dropped and fall.reason == "fell_from_hand"
+    assert fall.t_dropped == pytest.approx(np.sqrt(2 * 0.05 / 9.81), abs=0.003)
+    assert land.dropped and land.reason == "floor" and land.t_dropped < 0.1
