@@ -183,3 +183,24 @@ def test_contact_force_sign_on_object():
     sense = hand.sense("object", data.time)
     assert sense.palm_n == pytest.approx(0.2 * 9.81, rel=0.02)
     assert sense.force_on_hand_n[2] == pytest.approx(-0.2 * 9.81, rel=0.02)
+
+
+def test_attaches_to_the_robot_scene_without_conflicts(pilot):
+    """Integration: the hand joins ``assets/scene.xml`` (robot, table, floor) by attach."""
+    scene = pytest.importorskip("handover_sim.scene")
+    try:
+        spec = scene.scene_spec()
+    except Exception as err:  # the robot scene is built in parallel
+        pytest.skip(f"robot scene unavailable: {err}")
+    handover = np.array([0.65, 0.0, 0.42])  # the robot's nominal TCP (start_pose.py)
+    add_human_hand(spec, HandParams.from_profile(pilot["X01"], handover))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    hand.reset()
+    for _ in range(500):
+        mujoco.mj_step(model, data)
+    assert sum(w.number for w in data.warning) == 0
+    np.testing.assert_allclose(hand.rest_pos_m, handover + np.add(pilot["X01"].placement.shoulder_offset_m,
+                                                                 pilot["X01"].placement.rest_offset_m))
+    np.testing.assert_allclose(hand.grasp_position(), hand.rest_pos_m, atol=1e-3)
