@@ -52,6 +52,10 @@ class Range:
     lo: float
     hi: float
 
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or self.lo > self.hi:
+            raise ConfigError(f"invalid range [{self.lo}, {self.hi}] (need finite lo ≤ hi)")
+
     def draw(self, rng: np.random.Generator) -> float:
         """One uniform draw (consumes one number from ``rng`` even when lo == hi)."""
         u = rng.random()

@@ -119,33 +119,30 @@ def joint_inertia(model: mujoco.MjModel, prefix: str = "") -> dict[str, float]:
 
 
 def add_human_hand(
-    parent: mujoco.MjSpec | mujoco.MjsBody, params: HandParams, *, prefix: str = PREFIX
+    parent: mujoco.MjSpec | mujoco.MjsBody,
+    params: HandParams,
+    *,
+    prefix: str = PREFIX,
+    scene: mujoco.MjSpec | None = None,
 ) -> mujoco.MjsBody:
-    """Attach the hand to ``parent`` (a scene spec → its world body, or a body).
+    """Attach the hand to ``parent`` (a scene spec → its world body, or a body of
+    ``scene``) and return the attached base body.
 
-    All names get ``prefix`` (``human_palm``, ``human_x`` …, classes too). The hand's
-    ``<option>`` is replaced by the parent's, so attaching raises no conflict. Returns
-    the attached base body.
+    All names get ``prefix`` (``human_palm``, ``human_x`` …, default classes too). The
+    hand's ``<option>`` is replaced by the scene's, so attaching raises no conflict
+    warning; when ``parent`` is a body, pass its spec as ``scene`` for that (MuJoCo does
+    not expose a body's spec).
     """
     spec = load_hand_spec(params)
     if isinstance(parent, mujoco.MjSpec):
         scene, body = parent, parent.worldbody
     else:
-        scene, body = None, parent
-    if scene is None:
-        scene = _spec_of(body)
+        body = parent
     if scene is not None:
         spec.option.timestep = scene.option.timestep
         spec.option.integrator = scene.option.integrator
     frame = body.add_frame()
     return frame.attach_body(spec.body("base"), prefix, "")
-
-
-def _spec_of(body: mujoco.MjsBody) -> mujoco.MjSpec | None:
-    try:
-        return body.spec  # not exposed by every mujoco version
-    except AttributeError:
-        return None
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -173,6 +173,7 @@ class DropDetector:
         self.floor = floor if floor is not None else floor_geoms(model)
         self.distance_m, self.settle_s = distance_m, settle_s
         self.t_release: float | None = None
+        self._t_last = -math.inf
         self.dropped = False
         self.reason = ""
         self.t_dropped: float | None = None

@@ -204,3 +204,16 @@ def test_attaches_to_the_robot_scene_without_conflicts(pilot):
     np.testing.assert_allclose(hand.rest_pos_m, handover + np.add(pilot["X01"].placement.shoulder_offset_m,
                                                                  pilot["X01"].placement.rest_offset_m))
     np.testing.assert_allclose(hand.grasp_position(), hand.rest_pos_m, atol=1e-3)
+
+
+def test_attach_under_a_body_takes_the_scenes_options(recwarn):
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.0005
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    holder = spec.worldbody.add_body(name="room", pos=[0.0, 0.0, 0.0])
+    base = add_human_hand(holder, PARAMS, scene=spec, prefix="p2_")
+    model = spec.compile()
+    assert base.name == "p2_base"
+    assert model.opt.timestep == 0.0005 and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert not [w for w in recwarn if "Attach conflict" in str(w.message)]
+    HumanHand(model, mujoco.MjData(model), prefix="p2_")
