@@ -17,11 +17,14 @@ from handover_sim.errors import HandoverSimError
 
 #: Command modules under ``handover_sim.commands``, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
+    "protocol",
+    "report",
+    "trial",
     "robot",
     "objects",
     "participants",
-    "bench",
     "figure",
+    "bench",
 )
 
 

@@ -1,0 +1,29 @@
+"""``handover-sim report``: tables and a chart from a run folder's trials."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "report",
+        help="summarise a run folder: success rates with 95 % CIs, outcomes, times, breakdowns",
+        description="Build report.md, report.json and success_rates.png in RUN_DIR from its trials.parquet "
+                    "and print the Markdown table (or the JSON with --json).",
+    )
+    parser.add_argument("run_dir", help="a folder written by `handover-sim protocol`")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from handover_sim.report import markdown, write_report
+
+    summary = write_report(args.run_dir)
+    if args.json:
+        print(json.dumps(summary, indent=2, default=str))
+    else:
+        print(markdown(summary, title=f"handover_sim: {args.run_dir}"), end="")
+    return 0

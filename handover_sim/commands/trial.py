@@ -1,0 +1,92 @@
+"""``handover-sim trial``: run one handover and print its outcome."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from handover_sim.errors import ConfigError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "trial",
+        help="run one handover and print its outcome",
+        description="Run one handover: the robot holds OBJECT, participant ID reaches for it, METHOD "
+                    "decides when to release. Prints the outcome, labels and times.",
+    )
+    parser.add_argument("--object", required=True, help="catalogue name or path to an object TOML")
+    parser.add_argument("--participant", required=True, help="participant id, e.g. P01 (study) or X01 (pilot)")
+    parser.add_argument("--population", default="study",
+                        help="study, pilot or a path to a participants file (default: study)")
+    parser.add_argument("--method", required=True,
+                        help="policy name (active_sensing, force_thr, weight_thr), a policy TOML path or module:Class")
+    parser.add_argument("--behaviour", default=None,
+                        help="use only this behaviour for the whole trial (firm_grasp, touch_from_below, "
+                             "lateral_push, upward_pull = grasp then pull)")
+    parser.add_argument("--seed", type=int, default=0, help="trial seed (default 0)")
+    parser.add_argument("--max-duration", type=float, default=None, metavar="S",
+                        help="hard cap on simulated time after the start, s (default 45)")
+    parser.add_argument("--record", default=None, metavar="PATH.rrd", help="write a rerun recording of the trial")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.set_defaults(func=_run)
+
+
+def _clean(value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def _run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from handover_sim.human.behaviours import OVERRIDES
+    from handover_sim.human.population import get_participant
+    from handover_sim.objects import get_object
+    from handover_sim.policy import load_policy
+    from handover_sim.protocol import TrialSettings, TrialSpec
+    from handover_sim.trial import run_trial
+
+    if args.behaviour is not None and args.behaviour not in OVERRIDES:
+        raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
+                          field="--behaviour")
+    obj = get_object(args.object)
+    get_participant(args.participant, population=args.population)
+    load_policy(args.method)
+    settings = TrialSettings()
+    if args.max_duration is not None:
+        settings = replace(settings, max_duration_s=args.max_duration)
+    spec = TrialSpec(trial_id=f"{args.participant}/{obj.name}/{args.method}", experiment="cli",
+                     participant=args.participant, population=args.population, object=args.object,
+                     method=args.method, session_order=0, plan_index=0, seed=args.seed,
+                     behaviour=args.behaviour, settings=settings)
+    recorder = None
+    if args.record:
+        from handover_sim.recording import TrialRecorder
+
+        recorder = TrialRecorder.to_file(args.record)
+    result = run_trial(spec, recorder=recorder)
+    if args.json:
+        out = {
+            "trial_id": spec.trial_id, "outcome": result.outcome, "reason": result.reason,
+            "firm": result.firm, "dropped": result.dropped, "released": result.released,
+            "first_contact_time_s": _clean(result.first_contact_time_s),
+            "release_time_s": _clean(result.release_time_s),
+            "handover_time_s": _clean(result.handover_time_s),
+            "end_time_s": _clean(result.end_time_s),
+            "behaviours": result.behaviours, "load_n": _clean(result.load_n),
+            "peak_force_n": result.peak_force_n, "peak_lateral_force_n": result.peak_lateral_force_n,
+            "seed": args.seed,
+        }
+        print(json.dumps(out))
+    else:
+        times = (f"first contact {result.first_contact_time_s:.2f} s, release {result.release_time_s:.2f} s, "
+                 f"handover {result.handover_time_s:.2f} s")
+        print(f"{spec.trial_id} (seed {args.seed}): {result.outcome}"
+              + (f" — {result.reason}" if result.reason else ""))
+        print(f"  firm at release: {result.firm}, dropped: {result.dropped}; {times}")
+        print(f"  behaviours: {' > '.join(result.behaviours)}; load L = {result.load_n:.3f} N; "
+              f"peak |f| {result.peak_force_n:.2f} N; simulated {result.sim_time_s:.1f} s in {result.wall_time_s:.1f} s")
+    return 1 if result.outcome == "sim_error" else 0
