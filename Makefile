@@ -1,5 +1,5 @@
 # Two-command setup (see README):
-#   make protocol   create .venv, install, run the main job and print its table
+#   make protocol   create .venv, install, run the paper protocol (360 trials) and print its report
 #   make test       create .venv, install with test extras, run the default tests
 PYTHON ?= python3
 VENV := .venv
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 protocol: $(STAMP)
-	$(BIN)/handover-sim robot --check
+	$(BIN)/handover-sim protocol paper --out runs/paper --workers 2 --resume
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q
@@ -25,6 +25,8 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/handover-sim robot --bench
+	$(BIN)/handover-sim bench policies
+	$(BIN)/handover-sim bench protocol
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -118,6 +118,27 @@ def run_protocol(
     return folder.load()
 
 
+def bench(args: Any) -> int:
+    """`handover-sim bench protocol`: run an experiment from scratch and print its wall
+    time and the real-time factor (simulated / wall seconds) per trial."""
+    import tempfile
+    import time
+
+    with tempfile.TemporaryDirectory(prefix="handover-bench-") as tmp:
+        out = args.out or str(Path(tmp) / "run")
+        start = time.perf_counter()
+        table = run_protocol(args.experiment, out, workers=args.workers, record="none")
+        wall = time.perf_counter() - start
+    rtf = table["real_time_factor"].astype(float)
+    sim = table["sim_time_s"].astype(float)
+    print(f"experiment {args.experiment}: {len(table)} trials, {sim.sum():.0f} simulated s, "
+          f"{args.workers} workers")
+    print(f"wall time: {wall:.1f} s ({wall / 60:.1f} min; target for the paper protocol ≤ 10 min)")
+    print(f"real-time factor per trial: mean {rtf.mean():.2f}, median {rtf.median():.2f}, min {rtf.min():.2f}")
+    print(f"simulated seconds per trial: mean {sim.mean():.1f}, max {sim.max():.1f}")
+    return 0
+
+
 def _jsonable(data: Any) -> Any:
     import json
 

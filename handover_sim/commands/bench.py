@@ -13,6 +13,7 @@ import importlib
 TARGETS: dict[str, tuple[str, str]] = {
     "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.robot_bench:run"),
     "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.policy_bench:run"),
+    "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.runner:bench"),
 }
 
 
@@ -20,6 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
     parser.add_argument("target", choices=sorted(TARGETS), help="what to benchmark")
     parser.add_argument("--seconds", type=float, default=None, help="simulated seconds per measurement")
+    parser.add_argument("--experiment", default="paper", help="protocol target: experiment to run (default paper)")
+    parser.add_argument("--workers", type=int, default=2, help="protocol target: worker processes (default 2)")
+    parser.add_argument("--out", default=None, help="protocol target: run folder (default: a temporary folder)")
     parser.set_defaults(func=_run)
 
 
