@@ -14,6 +14,7 @@ state, MuJoCo warning) ends the trial as `sim_error` with its reason.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from typing import Any, Literal, Protocol
 import mujoco
 import numpy as np
 
-from handover_sim.errors import HandoverSimError, SimulationError
+from handover_sim.errors import SimulationError
 from handover_sim.human.agent import HumanAgent
 from handover_sim.human.behaviours import load_behaviours
 from handover_sim.human.hand import HandParams, HumanHand, add_human_hand
@@ -36,6 +37,8 @@ from handover_sim.rig import RobotRig
 from handover_sim.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.sensing import SensingConfig
 from handover_sim.start_pose import solve_posture
+
+log = logging.getLogger(__name__)
 
 Outcome = Literal["success", "premature_release", "no_release", "sim_error"]
 OBJECT_BODY = "object"
@@ -289,7 +292,8 @@ def run_trial_row(spec: TrialSpec, *, recordings_dir: Path | None = None, record
         recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
     try:
         result = run_trial(spec, recorder=recorder)
-    except HandoverSimError as err:
+    except Exception as err:  # one broken trial must not end a batch; the row says why
+        log.exception("trial %s failed", spec.trial_id)
         result = TrialResult(outcome="sim_error", reason=f"{type(err).__name__}: {err}")
     obj = get_object(spec.object)
     row = spec.to_row() | result.to_row()
