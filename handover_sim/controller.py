@@ -19,6 +19,7 @@ import math
 import mujoco
 import numpy as np
 
+from handover_sim import kernels
 from handover_sim.controller_config import ControllerConfig
 from handover_sim.robot import FINGER_OPEN_M, ArmState, RobotIndex
 
@@ -64,15 +65,9 @@ class CartesianController:
         #: Object load L (N) added to gravity compensation at the TCP.
         self.load_n = 0.0
         self._z = np.zeros(20)
-        self._z_u, self._z_e = self._z[0:3], self._z[3:6]
-        self._z_q, self._z_qd = self._z[6:13], self._z[13:20]
         self._w = np.zeros((7, 20))
         self._c = np.zeros(7)
         self._version = -1
-        self._delta = np.zeros(3)
-        self._rel = np.zeros((3, 3))
-        self._quat = np.zeros(4)
-        self._error = np.zeros(3)
         dofs = slice(int(index.dof[0]), int(index.dof[0]) + 7)
         self._bias = data.qfrc_bias[dofs]
         actuators = index.actuators
@@ -110,33 +105,14 @@ class CartesianController:
 
     def apply(self, state: ArmState) -> None:
         """Advance the reference filter one step and write the 7 joint torques (N·m)
-        into ``data.ctrl``."""
+        into ``data.ctrl`` (the arithmetic is `kernels.control_step`)."""
         if self._version != state.dynamics_version:
             self._fold_gains(state)
-        # eq. (reference-dynamics), explicit Euler: r ← r + dt α (r_d − r)
-        delta = self._delta
-        np.subtract(self.target, self.reference, out=delta)
-        delta *= self._filter
-        self.reference += delta
-        # eq. (velocity-dynamics): u = k (r − q), clipped to ‖u‖ ≤ v_max
-        u = self.desired_velocity
-        np.subtract(self.reference, state.position, out=u)
-        u *= self.k
-        norm2 = float(u @ u)
-        if norm2 > self.v_max * self.v_max:
-            u *= self.v_max / math.sqrt(norm2)
-        np.multiply(u, self.damping, out=self._z_u)
-        # Orientation error: rotation vector of R_d Rᵀ.
-        mujoco.mju_mulMatMatT(self._rel, self.orientation, state.rotation)
-        mujoco.mju_mat2Quat(self._quat, self._rel.ravel())
-        mujoco.mju_quat2Vel(self._error, self._quat, 1.0)
-        np.multiply(self._error, self._kp_rot, out=self._z_e)
-        self._z_q[:] = state.qpos
-        self._z_qd[:] = state.qvel
-        ctrl = self._ctrl
-        np.matmul(self._w, self._z, out=ctrl)
-        ctrl += self._bias
-        ctrl += self._c
+        kernels.control_step(
+            self.target, self.reference, self.desired_velocity, state.position, self.orientation,
+            state.rotation, state.qpos, state.qvel, self._w, self._c, self._bias, self._z, self._ctrl,
+            self._filter, self.k, self.v_max, self.damping, self._kp_rot,
+        )
 
 
 class Gripper:

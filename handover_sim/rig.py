@@ -118,7 +118,7 @@ class RobotRig:
         self.controller.apply(self.state)
         self.gripper.apply(self.data)
         mujoco.mj_step2(self.model, self.data)
-        self.ft_force_world[:] = self.ft.force_world()
+        self.ft_force_world = self.ft.force_world()
         if self._observing:
             self.observer.update(self.state, self.ft_force_world)
 

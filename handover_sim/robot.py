@@ -129,12 +129,12 @@ class ArmState:
     Positions and rotations are views into `data` (valid after `mj_step1`); the
     Jacobian and the TCP twist are refreshed every step; the operational-space inertia
     and the nullspace projector every `dynamics_period` steps (they change with the
-    configuration only, which moves ≤ 1 mm in 10 ms at v_max = 0.1 m/s), and
+    configuration only, which moves ≤ 2.5 mm in 25 ms at v_max = 0.1 m/s; refreshing costs ~100 µs), and
     `dynamics_version` counts those refreshes so consumers can update derived gains.
     """
 
     def __init__(
-        self, model: mujoco.MjModel, data: mujoco.MjData, index: RobotIndex, *, dynamics_period: int = 10
+        self, model: mujoco.MjModel, data: mujoco.MjData, index: RobotIndex, *, dynamics_period: int = 25
     ) -> None:
         self.model = model
         self.data = data

@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 import mujoco
 import numpy as np
 
+from handover_sim import kernels
 from handover_sim.errors import ConfigError
 from handover_sim.robot import GRAVITY, ArmState, RobotIndex
 
@@ -91,7 +92,7 @@ class ForceTorqueSensor:
         self._noisy = bool(self._sigma.any())
         self._drift_sigma = config.force_drift_n_per_s * math.sqrt(dt)
         self.bias = rng.normal(0.0, config.force_bias_n, 3) if config.force_bias_n > 0 else np.zeros(3)
-        self._biased = bool(config.force_bias_n > 0 or self._drift_sigma > 0)
+        self._zero6 = np.zeros(6)
         self._block = np.zeros((_NOISE_BLOCK, 6))
         self._cursor = _NOISE_BLOCK
         #: Latest noisy reading [force; torque] in the ft_site frame (N, N·m).
@@ -100,27 +101,24 @@ class ForceTorqueSensor:
         self.torque = self.wrench[3:]
         self._world = np.zeros(3)
 
-    def read(self) -> np.ndarray:
-        """Noisy [force; torque] in the ft_site frame (N, N·m)."""
-        if self._noisy:
-            if self._cursor == _NOISE_BLOCK:
-                self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6))
-                self._block *= self._sigma
-                self._cursor = 0
-            np.add(self._raw, self._block[self._cursor], out=self.wrench)
-            self._cursor += 1
-        else:
-            self.wrench[:] = self._raw
-        if self._biased:
-            if self._drift_sigma > 0:
-                self.bias += self.rng.normal(0.0, self._drift_sigma, 3)
-            self.force += self.bias
-        return self.wrench
+    def _next_noise(self) -> np.ndarray:
+        if not self._noisy:
+            return self._zero6
+        if self._cursor == _NOISE_BLOCK:
+            self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6))
+            self._block *= self._sigma
+            self._cursor = 0
+        row = self._block[self._cursor]
+        self._cursor += 1
+        return row
 
     def force_world(self) -> np.ndarray:
-        """The noisy force the sensor plate exerts on the gripper, world frame (N)."""
-        self.read()
-        return np.matmul(self._site_rotation, self.force, out=self._world)
+        """Read the sensor (noise, bias, drift into `wrench`, site frame) and return the
+        force the sensor plate exerts on the gripper in the world frame (N)."""
+        if self._drift_sigma > 0:
+            self.bias += self.rng.normal(0.0, self._drift_sigma, 3)
+        kernels.force_world(self._raw, self._next_noise(), self.bias, self._site_rotation, self.wrench, self._world)
+        return self._world
 
 
 class MomentumObserver:
@@ -152,8 +150,6 @@ class MomentumObserver:
         # Σ (F_FT + m g + r) dt + p(0): the residual is K (p − this).
         self._reference = np.zeros(3)
         self._weight_dt = np.zeros(3)
-        self._momentum = np.zeros(3)
-        self._step = np.zeros(3)
 
     def reset(self, gripper_mass_kg: float, load_n: float, com_offset_body: np.ndarray, state: ArmState) -> None:
         """Start integrating from the current state. `com_offset_body` is the gripper
@@ -177,14 +173,8 @@ class MomentumObserver:
         """One step with the F/T force on the gripper (world, N); returns f (N)."""
         if self._version != state.dynamics_version:
             self._refresh_map(state)
-        step = self._step
-        np.add(force_world, self.force, out=step)
-        step *= self.dt
-        step += self._weight_dt
-        self._reference += step
-        np.matmul(self._momentum_map, state.qvel, out=self._momentum)
-        np.subtract(self._momentum, self._reference, out=self.force)
-        self.force *= self.gain
+        kernels.observer_step(force_world, self.force, self._reference, self._weight_dt, self._momentum_map,
+                              state.qvel, self.dt, self.gain)
         return self.force
 
 
