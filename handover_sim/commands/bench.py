@@ -14,6 +14,7 @@ TARGETS: dict[str, tuple[str, str]] = {
     "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.robot_bench:run"),
     "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.policy_bench:run"),
     "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.runner:bench"),
+    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.recording:bench"),
 }
 
 
