@@ -53,9 +53,8 @@ def _ik_physics():
 def solve_posture(tcp_position: np.ndarray, rotation: np.ndarray = HANDOVER_TCP_ROTATION) -> np.ndarray:
     """Arm joint positions (7,) placing the TCP at `tcp_position` with `rotation`,
     seeded from each seed keyframe; raises if no solution is within joint limits."""
+    physics, model = _ik_physics()  # imports dm_control with its display warning silenced
     from dm_control.utils import inverse_kinematics
-
-    physics, model = _ik_physics()
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).ravel())
     lo, hi = model.jnt_range[:7, 0], model.jnt_range[:7, 1]
