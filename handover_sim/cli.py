@@ -25,6 +25,7 @@ COMMANDS: tuple[str, ...] = (
     "participants",
     "figure",
     "bench",
+    "view",
 )
 
 

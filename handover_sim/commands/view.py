@@ -1,0 +1,136 @@
+"""``handover-sim view``: open a run's trial recordings in the rerun viewer."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from handover_sim.errors import ConfigError
+
+#: Environment variables that tell a display is available (X11, Wayland).
+DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "view",
+        help="open recorded trials of a run folder in the rerun viewer",
+        description="Open the rerun recordings (.rrd) of RUN_DIR/recordings in the rerun viewer (spawned as "
+                    "its own process). Without a display (no DISPLAY or WAYLAND_DISPLAY) the files are "
+                    "printed instead, to copy or open elsewhere with `rerun FILE.rrd`. RUN_DIR may also be "
+                    "one .rrd file.",
+    )
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="a protocol run folder (or one .rrd file)")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--trial", metavar="ID", default=None,
+                       help="only this trial: its id (P01/mug/force_thr) or file name (P01__mug__force_thr)")
+    which.add_argument("--failed", action="store_true", help="only recorded trials whose outcome is not success")
+    parser.add_argument("--list", action="store_true", help="list the recorded trials with their outcome and exit")
+    parser.add_argument("--print", dest="print_only", action="store_true",
+                        help="print the files instead of spawning the viewer")
+    parser.set_defaults(func=_run)
+
+
+@dataclass(frozen=True)
+class RecordedTrial:
+    """A recording in a run folder, with its trial's outcome when the results table has it."""
+
+    trial_id: str
+    path: Path
+    outcome: str | None
+    reason: str
+
+
+def recorded_trials(run_dir: str | Path) -> list[RecordedTrial]:
+    """The recordings of a run folder in plan order, joined with `trials.parquet`."""
+    from handover_sim.recording import recording_filename
+    from handover_sim.results import RunFolder
+
+    folder = RunFolder(run_dir)
+    directory = Path(run_dir)
+    if not directory.exists():
+        raise ConfigError("no such run folder", file=directory)
+    if not directory.is_dir():
+        raise ConfigError("is not a run folder (nor an .rrd file)", file=directory)
+    files = {p.name: p for p in sorted(folder.recordings.glob("*.rrd"))} if folder.recordings.is_dir() else {}
+    try:
+        table = folder.load()
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"cannot read the results table: {err}", file=folder.trials_path) from None
+    found = []
+    if len(table):
+        for row in table.itertuples(index=False):
+            path = files.pop(recording_filename(row.trial_id), None)
+            if path is not None:
+                found.append(RecordedTrial(row.trial_id, path, row.outcome, str(getattr(row, "reason", "") or "")))
+    # Recordings without a results row (e.g. the run was interrupted while writing it).
+    found += [RecordedTrial(p.stem, p, None, "") for p in files.values()]
+    return found
+
+
+def has_display() -> bool:
+    """Whether a viewer window can open here (always assumed on macOS and Windows)."""
+    if sys.platform == "darwin" or sys.platform.startswith("win"):
+        return True
+    return any(os.environ.get(name) for name in DISPLAY_VARIABLES)
+
+
+def _select(trials: list[RecordedTrial], args: argparse.Namespace, run_dir: Path) -> list[RecordedTrial]:
+    if args.trial is not None:
+        wanted = args.trial.removesuffix(".rrd")
+        chosen = [t for t in trials if wanted in (t.trial_id, t.path.stem)]
+        if not chosen:
+            ids = ", ".join(t.trial_id for t in trials[:20])
+            if len(trials) > 20:
+                ids += f", … ({len(trials)} in all; see --list)"
+            raise ConfigError(f"no recording of trial '{args.trial}' in {run_dir}; recorded: {ids}", field="--trial")
+        return chosen
+    if args.failed:
+        chosen = [t for t in trials if t.outcome != "success"]
+        if not chosen:
+            raise ConfigError(f"no failed trial is recorded in {run_dir} (recorded: {len(trials)}, all successes)",
+                              field="--failed")
+        return chosen
+    return trials
+
+
+def _print_list(trials: list[RecordedTrial]) -> None:
+    width = max(len(t.trial_id) for t in trials)
+    print(f"{'trial':<{width}}  {'outcome':<17}  {'MB':>5}  file  (reason)")
+    for t in trials:
+        size_mb = t.path.stat().st_size / 1e6
+        reason = f"  ({t.reason})" if t.reason else ""
+        print(f"{t.trial_id:<{width}}  {t.outcome or '?':<17}  {size_mb:5.1f}  {t.path.name}{reason}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    run_dir = Path(args.run_dir)
+    if run_dir.is_file() and run_dir.suffix == ".rrd":
+        trials = [RecordedTrial(run_dir.stem, run_dir, None, "")]
+    else:
+        trials = recorded_trials(run_dir)
+    if not trials:
+        print(f"handover-sim view: no recordings in {run_dir / 'recordings'} "
+              "(the run used --record none, or no trial failed with --record failed; "
+              "record every trial with --record all)", file=sys.stderr)
+        return 1
+    if args.list:
+        _print_list(trials)
+        return 0
+    chosen = _select(trials, args, run_dir)
+    files = [str(t.path) for t in chosen]
+    if args.print_only or not has_display():
+        if not args.print_only:
+            print("no display (DISPLAY / WAYLAND_DISPLAY unset); open these with `rerun FILE.rrd` "
+                  "where a display is available:", file=sys.stderr)
+        print("\n".join(files))
+        return 0
+    # The viewer binary ships in the rerun-sdk wheel; run it detached so this command returns.
+    subprocess.Popen([sys.executable, "-m", "rerun_cli", *files], start_new_session=True,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    print(f"opened the rerun viewer on {len(files)} recording{'s' if len(files) != 1 else ''}")
+    return 0
