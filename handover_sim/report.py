@@ -77,12 +77,41 @@ def summarise(table: pd.DataFrame) -> dict[str, Any]:
             "methods": methods, "breakdown": breakdown, "failures": _failures(table)}
 
 
+#: Lateral observer force above which a push is called strong in explanations (N).
+STRONG_LATERAL_N = 3.0
+
+
+def explain(row: pd.Series) -> str:
+    """One line on why a trial failed, from what was measured in it."""
+    behaviours = str(row.get("behaviours", "")).split(">")
+    lateral = float(row.get("peak_lateral_force_n", 0.0) or 0.0)
+    outcome = row["outcome"]
+    if outcome == "sim_error":
+        return f"simulation error: {row.get('reason', '')}"
+    if outcome == "no_release":
+        if "firm_grasp" not in behaviours:
+            return "never grasped; the participant gave up"
+        return "grasped, but no release before the participant's patience ran out"
+    handover = row.get("handover_time_s")
+    soon = handover is not None and not pd.isna(handover) and handover < 0.5
+    last = next((b for b in reversed(behaviours) if b not in ("reach", "hold", "give_up")), "reach")
+    what = {"reach": "a bump while reaching", "touch_from_below": "a touch from below",
+            "lateral_push": "a lateral push", "firm_grasp": "a grasp not yet closed",
+            "upward_pull": "a pull"}.get(last, last)
+    text = f"released during {what}" + (" right after first contact" if soon else "")
+    if last == "lateral_push" and lateral >= STRONG_LATERAL_N:
+        text += f" (strong push, {lateral:.1f} N lateral: friction read as opposing forces)"
+    return text
+
+
 def _failures(table: pd.DataFrame) -> list[dict[str, Any]]:
     cols = [c for c in ("trial_id", "method", "object", "weight_class", "outcome", "reason", "behaviours",
-                        "first_contact_time_s", "release_time_s", "peak_lateral_force_n", "peak_force_n")
+                        "first_contact_time_s", "release_time_s", "handover_time_s", "peak_lateral_force_n",
+                        "peak_force_n")
             if c in table]
-    failed = table[table["outcome"] != "success"]
-    return json.loads(failed[cols].to_json(orient="records"))
+    failed = table[table["outcome"] != "success"].copy()
+    failed["explanation"] = [explain(row) for _, row in failed.iterrows()]
+    return json.loads(failed[cols + ["explanation"]].to_json(orient="records"))
 
 
 def _fmt_pct(x: float) -> str:
@@ -112,12 +141,12 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
     failures = summary["failures"]
     if failures:
         lines += ["", "## Failed trials", "", "| trial | outcome | behaviours | first contact s | release s | "
-                  "peak lateral N | reason |", "|---|---|---|---|---|---|---|"]
+                  "peak lateral N | explanation |", "|---|---|---|---|---|---|---|"]
         for f in failures:
             lines.append(
                 f"| {f['trial_id']} | {f['outcome']} | {f.get('behaviours', '')} | "
                 f"{_num(f.get('first_contact_time_s'))} | {_num(f.get('release_time_s'))} | "
-                f"{_num(f.get('peak_lateral_force_n'))} | {f.get('reason') or ''} |")
+                f"{_num(f.get('peak_lateral_force_n'))} | {f['explanation']} |")
     return "\n".join(lines) + "\n"
 
 
