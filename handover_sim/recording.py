@@ -2,29 +2,33 @@
 
 While the trial runs, `TrialRecorder` only copies numbers into preallocated numpy
 arrays (no rerun call inside the 1 kHz loop); `finish` decides whether to keep the
-trial and then writes everything column-wise with `send_columns` into a temporary
-file that is renamed into place. Without a recorder the trial loop does nothing extra.
+trial and then builds rerun chunks column-wise (the `send_columns` layout) and writes
+them to a temporary file that is renamed into place. Without a recorder the trial loop
+does nothing extra.
 
 What is recorded, at which rate (timeline ``sim_time``, a duration from the start):
 
-- poses of every body with a visual geom (robot links, gripper fingers, object,
-  human arm and hand) at 100 Hz: above the 60 Hz a viewer draws and ten samples per
-  10 Hz planner period, so probing strokes and a falling object are smooth;
-- wrist F/T wrench (sensor frame), observer force f (world), u, r_d, r, TCP, gripper
-  opening and the human's ground-truth contact force at 500 Hz: every second 1 kHz
-  step, 2.5 samples per 200 Hz contact-model sample, while a 45 s no-release trial
-  stays at a few MB (1 kHz doubles the file for no visible detail);
+- poses of every jointed body with a visual geom (robot links, gripper fingers,
+  object, human hand and fingers) at 100 Hz: above the 60 Hz a viewer draws and ten
+  samples per 10 Hz planner period, so probing strokes and a falling object look
+  smooth; rigidly attached bodies (F/T mount, Franka Hand) are static children;
+- wrist F/T wrench (sensor frame), and f and u as the policy saw them, at 500 Hz:
+  every second 1 kHz step, 2.5 samples per 200 Hz contact-model sample and ~60 per
+  time constant of the 50 1/s observer; 1 kHz would double the file (a 20 s trial
+  is ~3.7 MB at 500 Hz) for noise, not for detail;
+- r_d, r, TCP, the camera's hand estimate p, the gripper opening and the human's
+  ground-truth contact force at the pose rate (positions move at planner speed);
 - the contact model's weight means with their c-confidence intervals at 200 Hz
   (its update rate), each firmness check (50 Hz) with every target's feasibility
   and margin, or a baseline's release signal and threshold at 200 Hz;
-- events at the step they happen: first contact, behaviour changes, release, drop;
-- the trial spec and outcome as text documents.
+- events at the step they happen: first contact, behaviour changes, release, drop,
+  and the outcome at the end; the trial spec and outcome as text documents.
 
 Entity tree: ``/world/{robot,gripper,object,human,scene}/<body>/<geom>``,
 ``/world/markers/*``, ``/forces/*``, ``/command/*``, ``/model/*``, ``/firmness/*``,
-``/policy/*``, ``/truth/*``, ``/events/<kind>``, ``/trial/{spec,outcome}``.
+``/policy/*``, ``/truth/*``, ``/events/<kind>``, ``/trial/{spec,outcome}``. The viewer
+layout (`blueprint`) is not stored in the files; ``handover-sim view`` supplies it.
 """
-
 from __future__ import annotations
 
 import logging
@@ -32,6 +36,7 @@ import math
 import os
 import re
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -53,6 +58,7 @@ __all__ = [
     "DIAGNOSTICS_RATE_HZ",
     "TIMELINE",
     "TrialRecorder",
+    "blueprint",
     "recording_filename",
     "recording_path",
 ]
@@ -258,10 +264,8 @@ class TrialRecorder:
         if self._started and self._step % self._pose_every:
             self._record_pose(trial, trial.time_s)  # the final state, e.g. where the object came to rest
         target = self.path or recording_path(self.directory, trial.spec.trial_id)
-        import time
-
         wall = time.perf_counter()
-        _atomic_rrd(target, lambda stream: self._write(stream, trial, result), trial)
+        _atomic_rrd(target, lambda out: self._write(out, trial, result), trial)
         self.write_time_s = time.perf_counter() - wall
         self.written = target
         log.debug("recorded %s to %s (%.0f kB)", trial.spec.trial_id, target, target.stat().st_size / 1e3)
@@ -311,27 +315,26 @@ class TrialRecorder:
             self._firmness.append((t, firmness))
 
     # ---------------------------------------------------------------- writing
-    def _write(self, stream: Any, trial: "Trial", result: "TrialResult") -> None:
+    def _write(self, out: "_Chunks", trial: "Trial", result: "TrialResult") -> None:
         import rerun as rr
 
-        stream.log("/trial/spec", rr.TextDocument(_spec_markdown(trial), media_type="text/markdown"), static=True)
-        stream.log("/trial/outcome", rr.TextDocument(_outcome_markdown(trial, result), media_type="text/markdown"),
-                   static=True)
+        out.static("/trial/spec", rr.TextDocument(_spec_markdown(trial), media_type="text/markdown"))
+        out.static("/trial/outcome", rr.TextDocument(_outcome_markdown(trial, result), media_type="text/markdown"))
         if not self._started:
             # The trial failed in its setup (e.g. the grasp diverged): only text was recorded.
-            self._write_events(stream, result)
+            self._write_events(out, result)
             return
-        stream.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        out.static("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
         for body in self._bodies:
             for geom in body.geoms:
-                _log_geom(stream, f"{body.path}/{geom.name}", geom)
+                _log_geom(out, f"{body.path}/{geom.name}", geom)
             if body.mode != "moving":
                 pos, quat = self._fixed_poses[body.id]
-                stream.log(body.path, rr.Transform3D(translation=pos, quaternion=_xyzw(quat)), static=True)
-        self._write_poses(stream)
-        self._write_signals(stream)
-        self._write_diagnostics(stream)
-        self._write_events(stream, result)
+                out.static(body.path, rr.Transform3D(translation=pos, quaternion=_xyzw(quat)))
+        self._write_poses(out)
+        self._write_signals(out)
+        self._write_diagnostics(out)
+        self._write_events(out, result)
 
     def _time(self, seconds: np.ndarray) -> list[Any]:
         """A ``sim_time`` index column, snapped to whole steps (no float truncation of ns)."""
@@ -340,45 +343,42 @@ class TrialRecorder:
         steps = np.round(np.asarray(seconds) * 1e9 / self._dt_ns).astype(np.int64)
         return [rr.TimeColumn(TIMELINE, duration=(steps * self._dt_ns).astype("timedelta64[ns]"))]
 
-    def _write_poses(self, stream: Any) -> None:
+    def _write_poses(self, out: "_Chunks") -> None:
         import rerun as rr
 
         index = self._time(self._pose_t.rows[:, 0])
         positions, quats = self._positions.rows, self._quats.rows
         moving = [b for b in self._bodies if b.mode == "moving"]
         for i, body in enumerate(moving):
-            stream.send_columns(body.path, indexes=index, columns=rr.Transform3D.columns(
+            out.columns(body.path, index, rr.Transform3D.columns(
                 translation=positions[:, i], quaternion=_xyzw(quats[:, i])))
 
-    def _write_signals(self, stream: Any) -> None:
+    def _write_signals(self, out: "_Chunks") -> None:
         import rerun as rr
 
         for buffer, times, entities in ((self._signals, self._signal_t, SIGNAL_ENTITIES),
                                         (self._slow, self._pose_t, POSITION_ENTITIES)):
             index = self._time(times.rows[:, 0])
             for path, (columns, names) in entities.items():
-                stream.log(path, rr.SeriesLines(names=names), static=True)
-                stream.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=buffer.rows[:, columns]))
+                out.static(path, rr.SeriesLines(names=names))
+                out.columns(path, index, rr.Scalars.columns(scalars=buffer.rows[:, columns]))
         # 3-D markers at the pose rate: r_d, the camera's hand estimate p, and the observer
         # force f as an arrow at the TCP (f from the nearest earlier signal sample).
         index = self._time(self._pose_t.rows[:, 0])
         slow = self._slow.rows
         ones = np.ones(len(slow), dtype=int)
-        f = self._signals.rows[:, _F]
-        nearest = np.minimum(np.searchsorted(self._signal_t.rows[:, 0], self._pose_t.rows[:, 0], side="right") - 1,
-                             len(f) - 1)
-        f_at_pose = np.where((nearest >= 0)[:, None], f[np.maximum(nearest, 0)], 0.0) if len(f) else 0 * slow[:, _TCP]
-        stream.log("/world/markers/r_d", rr.Points3D.from_fields(radii=0.006, colors=[255, 140, 0]), static=True)
-        stream.send_columns("/world/markers/r_d", indexes=index,
-                            columns=rr.Points3D.columns(positions=slow[:, _RD]).partition(ones))
-        stream.log("/world/markers/camera_p", rr.Points3D.from_fields(radii=0.008, colors=[40, 160, 40]), static=True)
-        stream.send_columns("/world/markers/camera_p", indexes=index,
-                            columns=rr.Points3D.columns(positions=np.nan_to_num(slow[:, _CAMERA])).partition(ones))
-        stream.log("/world/markers/observer_force", rr.Arrows3D.from_fields(colors=[220, 30, 30]), static=True)
-        stream.send_columns("/world/markers/observer_force", indexes=index, columns=rr.Arrows3D.columns(
+        f = np.vstack([np.zeros((1, 3)), self._signals.rows[:, _F]])
+        f_at_pose = f[np.searchsorted(self._signal_t.rows[:, 0], self._pose_t.rows[:, 0], side="right")]
+        out.static("/world/markers/r_d", rr.Points3D.from_fields(radii=0.006, colors=[255, 140, 0]))
+        out.columns("/world/markers/r_d", index, rr.Points3D.columns(positions=slow[:, _RD]).partition(ones))
+        out.static("/world/markers/camera_p", rr.Points3D.from_fields(radii=0.008, colors=[40, 160, 40]))
+        out.columns("/world/markers/camera_p", index,
+                    rr.Points3D.columns(positions=np.nan_to_num(slow[:, _CAMERA])).partition(ones))
+        out.static("/world/markers/observer_force", rr.Arrows3D.from_fields(colors=[220, 30, 30]))
+        out.columns("/world/markers/observer_force", index, rr.Arrows3D.columns(
             origins=slow[:, _TCP], vectors=f_at_pose * ARROW_M_PER_N).partition(ones))
 
-    def _write_diagnostics(self, stream: Any) -> None:
+    def _write_diagnostics(self, out: "_Chunks") -> None:
         import rerun as rr
 
         if self._diag.n and self._diag_kind == "model":
@@ -390,16 +390,15 @@ class TrialRecorder:
             pct = f"{100 * self._confidence:g} %" if self._confidence else "c"
             for path, mean, var in (("/model/w_up", d[:, 0], d[:, 2]), ("/model/w_down", d[:, 1], d[:, 4])):
                 half = np.sqrt(chi2 * np.maximum(var, 0.0))
-                stream.log(path, rr.SeriesLines(names=[f"lower ({pct})", "mean", f"upper ({pct})"],
-                                                widths=[1.0, 2.0, 1.0]), static=True)
-                stream.send_columns(path, indexes=index, columns=rr.Scalars.columns(
+                out.static(path, rr.SeriesLines(names=[f"lower ({pct})", "mean", f"upper ({pct})"],
+                                                widths=[1.0, 2.0, 1.0]))
+                out.columns(path, index, rr.Scalars.columns(
                     scalars=np.column_stack([mean - half, mean, mean + half])))
         elif self._diag.n and self._diag_kind == "threshold":
             index = self._time(self._diag_t.rows[:, 0])
             d = self._diag.rows
-            stream.log("/policy/release", rr.SeriesLines(names=["signal", "threshold"]), static=True)
-            stream.send_columns("/policy/release", indexes=index,
-                                columns=rr.Scalars.columns(scalars=d[:, :2]))
+            out.static("/policy/release", rr.SeriesLines(names=["signal", "threshold"]))
+            out.columns("/policy/release", index, rr.Scalars.columns(scalars=d[:, :2]))
         if self._firmness:
             times = np.array([t for t, _ in self._firmness])
             index = self._time(times)
@@ -407,25 +406,22 @@ class TrialRecorder:
             names = _target_names(results[0])
             margins = np.array([[t.margin_n for t in f.targets] for f in results])
             feasible = np.array([[float(t.feasible) for t in f.targets] for f in results])
-            stream.log("/firmness/margin_n", rr.SeriesLines(names=names), static=True)
-            stream.send_columns("/firmness/margin_n", indexes=index, columns=rr.Scalars.columns(scalars=margins))
-            stream.log("/firmness/feasible", rr.SeriesPoints(names=names, marker_sizes=3.0), static=True)
-            stream.send_columns("/firmness/feasible", indexes=index, columns=rr.Scalars.columns(scalars=feasible))
-            stream.send_columns("/firmness/firm", indexes=index, columns=rr.Scalars.columns(
+            out.static("/firmness/margin_n", rr.SeriesLines(names=names))
+            out.columns("/firmness/margin_n", index, rr.Scalars.columns(scalars=margins))
+            out.static("/firmness/feasible", rr.SeriesPoints(names=names, marker_sizes=3.0))
+            out.columns("/firmness/feasible", index, rr.Scalars.columns(scalars=feasible))
+            out.columns("/firmness/firm", index, rr.Scalars.columns(
                 scalars=np.array([float(f.firm) for f in results])))
 
-    def _write_events(self, stream: Any, result: "TrialResult") -> None:
+    def _write_events(self, out: "_Chunks", result: "TrialResult") -> None:
         import rerun as rr
 
         levels = {"release": rr.TextLogLevel.WARN, "drop": rr.TextLogLevel.ERROR}
         for t, kind, text in self._events:
-            stream.set_time(TIMELINE, duration=np.timedelta64(round(t * 1e9), "ns"))
-            stream.log(f"/events/{kind}", rr.TextLog(text, level=levels.get(kind, rr.TextLogLevel.INFO)))
-        if self._events or result.end_time_s > 0:
-            stream.set_time(TIMELINE, duration=np.timedelta64(round(result.end_time_s * 1e9), "ns"))
-            level = rr.TextLogLevel.INFO if result.outcome == "success" else rr.TextLogLevel.ERROR
-            stream.log("/events/outcome", rr.TextLog(f"{result.outcome}: {result.reason}".rstrip(": "),
-                                                     level=level))
+            out.at(f"/events/{kind}", t, rr.TextLog(text, level=levels.get(kind, rr.TextLogLevel.INFO)))
+        level = rr.TextLogLevel.INFO if result.outcome == "success" else rr.TextLogLevel.ERROR
+        out.at("/events/outcome", result.end_time_s,
+               rr.TextLog(f"{result.outcome}: {result.reason}".rstrip(": "), level=level))
 
 
 # ------------------------------------------------------------------ helpers
@@ -494,7 +490,7 @@ def _geom(model: mujoco.MjModel, g: int) -> _Geom:
                  model.geom_quat[g].copy(), rgba, mesh)
 
 
-def _log_geom(stream: Any, path: str, geom: _Geom) -> None:
+def _log_geom(out: "_Chunks", path: str, geom: _Geom) -> None:
     """A MuJoCo geom as the matching rerun primitive, placed by a static transform."""
     import rerun as rr
 
@@ -518,8 +514,8 @@ def _log_geom(stream: Any, path: str, geom: _Geom) -> None:
                           vertex_normals=_vertex_normals(vertices, faces), albedo_factor=color)
     else:
         return
-    stream.log(path, shape, static=True)
-    stream.log(path, rr.Transform3D(translation=geom.pos, quaternion=_xyzw(geom.quat_wxyz)), static=True)
+    out.static(path, shape)
+    out.static(path, rr.Transform3D(translation=geom.pos, quaternion=_xyzw(geom.quat_wxyz)))
 
 
 def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -542,11 +538,8 @@ def _safe_part(name: str) -> str:
 
 
 def _target_names(firmness: Any) -> list[str]:
-    names = []
-    for i, target in enumerate(firmness.targets):
-        label = "0.5 L" if i == 0 else f"{target.target_n:+g} N"
-        names.append(f"{label} ({target.target_n:+.2f} N)" if i == 0 else label)
-    return names
+    """Series names of the firmness targets, in the check's order {share of L, +f, −f}."""
+    return [f"{'load share ' if i == 0 else ''}{t.target_n:+.2f} N" for i, t in enumerate(firmness.targets)]
 
 
 def _margins_text(firmness: Any) -> str:
@@ -573,7 +566,12 @@ def _outcome_markdown(trial: "Trial", result: "TrialResult") -> str:
             f"Behaviours: {behaviours}\n")
 
 
-def _blueprint() -> Any:
+def blueprint() -> Any:
+    """The viewer layout for trial recordings: scene and events, the time series, the text.
+
+    Kept out of the `.rrd` files (a rerun blueprint is logged through an SDK stream, whose
+    threads live until the process ends); `handover-sim view` hands it to the viewer.
+    """
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(
@@ -581,12 +579,11 @@ def _blueprint() -> Any:
             rrb.Vertical(rrb.Spatial3DView(name="scene", origin="/world"),
                          rrb.TextLogView(name="events", origin="/events"), row_shares=[3, 1]),
             rrb.Vertical(
-                rrb.TimeSeriesView(name="forces (N, N·m)", origin="/forces"),
-                rrb.TimeSeriesView(name="contact model weights (N·s/m)", origin="/model",
-                                   contents=["/model/w_up", "/model/w_down"]),
-                rrb.TimeSeriesView(name="firmness", origin="/firmness"),
-                rrb.TimeSeriesView(name="command", origin="/command", contents=["/command/u"]),
-                rrb.TimeSeriesView(name="policy / truth", contents=["/policy/**", "/truth/**"]),
+                rrb.TimeSeriesView(name="F/T and observer force (N, N·m)", origin="/forces"),
+                rrb.TimeSeriesView(name="contact-model weights, c-interval (N·s/m)", origin="/model"),
+                rrb.TimeSeriesView(name="firmness margins (N)", origin="/firmness/margin_n"),
+                rrb.TimeSeriesView(name="u (m/s)", origin="/command/u"),
+                rrb.TimeSeriesView(name="policy signal / ground truth", contents=["/policy/**", "/truth/**"]),
             ),
             rrb.Vertical(rrb.TextDocumentView(name="outcome", origin="/trial/outcome"),
                          rrb.TextDocumentView(name="spec", origin="/trial/spec")),
@@ -596,22 +593,57 @@ def _blueprint() -> Any:
     )
 
 
+class _Chunks:
+    """Collects a recording as rerun chunks, written in one go by `_atomic_rrd`.
+
+    The chunk API instead of a `RecordingStream`: a stream's batcher threads are never
+    released in Python (rerun issue #2116), so hundreds of recorded trials per worker
+    would pile up sleeping threads; chunks are written synchronously.
+    """
+
+    def __init__(self, dt_ns: int) -> None:
+        self.chunks: list[Any] = []
+        self.dt_ns = dt_ns
+
+    def static(self, path: str, archetype: Any) -> None:
+        from rerun.chunk import Chunk
+
+        self.chunks.append(Chunk.from_columns(path, [], _one_row(archetype)))
+
+    def columns(self, path: str, indexes: list[Any], columns: Any) -> None:
+        from rerun.chunk import Chunk
+
+        self.chunks.append(Chunk.from_columns(path, indexes, columns))
+
+    def at(self, path: str, t_s: float, archetype: Any) -> None:
+        import rerun as rr
+        from rerun.chunk import Chunk
+
+        ns = np.array([round(t_s * 1e9 / self.dt_ns) * self.dt_ns], dtype=np.int64).astype("timedelta64[ns]")
+        self.chunks.append(Chunk.from_columns(path, [rr.TimeColumn(TIMELINE, duration=ns)], _one_row(archetype)))
+
+
+def _one_row(archetype: Any) -> list[Any]:
+    """An archetype's component batches as one row each (all instances in that row)."""
+    return [batch.partition([len(batch.as_arrow_array())]) for batch in archetype.as_component_batches()]
+
+
 def _atomic_rrd(target: Path, write, trial: "Trial") -> None:
     """Write a recording to a temporary file beside ``target``, then rename it into place."""
     import rerun as rr
+    from rerun.chunk import LazyChunkStream
 
+    out = _Chunks(round(trial.model.opt.timestep * 1e9))
+    spec = trial.spec
+    out.static(rr.RECORDING_PROPERTIES_PATH, rr.archetypes.RecordingInfo(name=spec.trial_id))
+    write(out)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     os.close(fd)
-    spec = trial.spec
-    stream = rr.RecordingStream(APPLICATION_ID, recording_id=f"{spec.experiment}:{spec.trial_id}:{spec.seed}",
-                                send_properties=False)
     try:
-        stream.save(tmp, default_blueprint=_blueprint())
-        stream.send_recording_name(spec.trial_id)
-        write(stream)
-        stream.flush()
-        stream.disconnect()
+        LazyChunkStream.from_iter(out.chunks).write_rrd(
+            tmp, application_id=APPLICATION_ID, recording_id=f"{spec.experiment}:{spec.trial_id}:{spec.seed}")
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide recordings from the rest of a team
         os.replace(tmp, target)
     finally:
         if os.path.exists(tmp):
@@ -627,7 +659,6 @@ def bench(args: Any) -> int:
     writes the `.rrd` at the end (`keep="all"`); the write is also timed on its own.
     """
     import statistics
-    import time
     from dataclasses import replace
 
     from handover_sim.protocol import TrialSettings, TrialSpec
@@ -680,7 +711,7 @@ def bench(args: Any) -> int:
 
 
 def _timed(fn: Any, total: list[float]) -> Any:
-    import time
+    """``fn`` wrapped to add its wall time to ``total[0]``."""
 
     def timed(*args: Any) -> None:
         start = time.perf_counter()
