@@ -98,6 +98,19 @@ def _select(trials: list[RecordedTrial], args: argparse.Namespace, run_dir: Path
     return trials
 
 
+def blueprint_file() -> Path:
+    """The viewer layout for trial recordings as a `.rbl` file (generated, under the cache)."""
+    from handover_sim import paths
+    from handover_sim.recording import APPLICATION_ID, blueprint
+
+    path = paths.CACHE / "rerun" / f"{APPLICATION_ID}.rbl"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    blueprint().save(APPLICATION_ID, tmp)
+    os.replace(tmp, path)
+    return path
+
+
 def _print_list(trials: list[RecordedTrial]) -> None:
     width = max(len(t.trial_id) for t in trials)
     print(f"{'trial':<{width}}  {'outcome':<17}  {'MB':>5}  file  (reason)")
@@ -123,14 +136,15 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     chosen = _select(trials, args, run_dir)
     files = [str(t.path) for t in chosen]
+    layout = str(blueprint_file())
     if args.print_only or not has_display():
         if not args.print_only:
-            print("no display (DISPLAY / WAYLAND_DISPLAY unset); open these with `rerun FILE.rrd` "
-                  "where a display is available:", file=sys.stderr)
+            print("no display (DISPLAY / WAYLAND_DISPLAY unset); open these where a display is available with "
+                  f"`rerun {layout} FILE.rrd …` (the .rbl is the viewer layout):", file=sys.stderr)
         print("\n".join(files))
         return 0
     # The viewer binary ships in the rerun-sdk wheel; run it detached so this command returns.
-    subprocess.Popen([sys.executable, "-m", "rerun_cli", *files], start_new_session=True,
+    subprocess.Popen([sys.executable, "-m", "rerun_cli", layout, *files], start_new_session=True,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     print(f"opened the rerun viewer on {len(files)} recording{'s' if len(files) != 1 else ''}")
     return 0

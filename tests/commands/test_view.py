@@ -8,10 +8,11 @@ import textwrap
 
 import pandas as pd
 import pytest
+import rerun as rr
 
 from handover_sim.cli import main
 from handover_sim.commands import view
-from handover_sim.recording import recording_filename
+from handover_sim.recording import APPLICATION_ID, recording_filename
 
 #: Two short trials of one pilot participant who grasps firmly: ActiveSensing probes and hands
 #: over (success, not recorded), ForceThr lets go at the first touch (fails, recorded).
@@ -95,7 +96,10 @@ def test_spawns_the_viewer_with_a_display(run_dir, monkeypatch, capsys):
     assert main(["view", str(run_dir)]) == 0
     (args, kwargs), = calls
     assert args[:3] == [sys.executable, "-m", "rerun_cli"]
-    assert sorted(args[3:]) == sorted(str(p) for p in (run_dir / "recordings").glob("*.rrd"))
+    # The layout first (a blueprint the viewer reads), then the recordings.
+    layout = rr.chunk.RrdReader(args[3]).blueprints()
+    assert args[3].endswith(".rbl") and [b.application_id for b in layout] == [APPLICATION_ID]
+    assert sorted(args[4:]) == sorted(str(p) for p in (run_dir / "recordings").glob("*.rrd"))
     assert kwargs["start_new_session"] is True
     assert "opened the rerun viewer" in capsys.readouterr().out
 
