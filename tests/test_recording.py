@@ -229,3 +229,29 @@ def test_recorder_needs_one_destination(tmp_path):
         TrialRecorder(tmp_path, path=tmp_path / "x.rrd")
     with pytest.raises(ValueError):
         TrialRecorder(tmp_path, keep="some")
+
+
+def test_trial_that_never_started_records_its_text(recorded, tmp_path):
+    """A trial whose setup diverged still leaves its spec and outcome (no shapes, no series)."""
+    trial, result, _, _ = recorded
+    failed = copy.copy(result)
+    failed.outcome, failed.reason = "sim_error", "MuJoCo warning during setup"
+    recorder = TrialRecorder.to_file(tmp_path / "setup.rrd")
+    recorder.finish(trial, failed)
+    rrd = Rrd(tmp_path / "setup.rrd")
+    assert {"/trial/spec", "/trial/outcome"} <= rrd.static
+    assert set(rrd.rows) == {"/events/outcome"}
+    _, ((text,),) = rrd.column("/events/outcome", "TextLog:text")
+    assert text == "sim_error: MuJoCo warning during setup"
+
+
+def test_trial_command_records_to_a_path(tmp_path, capsys):
+    from handover_sim.cli import main
+
+    path = tmp_path / "one.rrd"
+    assert main(["trial", "--object", "toothbrush", "--participant", "X01", "--population", "pilot",
+                 "--method", "force_thr", "--max-duration", "0.5", "--record", str(path)]) == 0
+    rrd = Rrd(path)
+    # 0.5 s: before the human reaches the object, so the cap ends it: t = 0 and every 10 ms.
+    assert rrd.rows["/world/object"] == 1 + 500 // round(1000 / POSE_RATE_HZ)
+    assert "X01/toothbrush/force_thr" in capsys.readouterr().out
