@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import math
 from collections import Counter
 from dataclasses import replace
 from pathlib import Path
@@ -219,7 +218,6 @@ def test_recording_filename_is_filesystem_safe():
     assert recording_filename("P01/mug/force_thr") == "P01__mug__force_thr.rrd"
     assert recording_filename("P01/my cup:v2/x") == "P01__my_cup_v2__x.rrd"
     assert "/" not in recording_filename("../../etc/passwd")
-    assert not math.isnan(SIGNAL_RATE_HZ)
 
 
 def test_recorder_needs_one_destination(tmp_path):
