@@ -86,7 +86,9 @@
                 <!-- Pitch is the innermost hinge: palm up (pitch ≈ 90°) is then not the
                      gimbal singularity (that is the middle joint, roll, at ±90°). -->
                 <body name="hand" gravcomp="1">
-                  <joint name="pitch" class="arm_hinge" axis="0 1 0"/>
+                  <!-- Pitch reaches 2.4 rad: palm up (π/2) tilted toward the person by up
+                       to 0.7 rad (touch from below). -->
+                  <joint name="pitch" class="arm_hinge" axis="0 1 0" range="-2.4 2.4"/>
                   <!-- Palm: 0.024 × 0.09 × 0.09 m, its face 0.035 m behind the grasp centre.
                        The hand's 0.81 kg is lumped at the grasp centre (the wrist's rotation
                        centre), so a push there meets the same ≈ 1 kg in every direction
@@ -135,7 +137,7 @@
     <position name="y" class="arm_slide" joint="y" ctrlrange="-0.6 0.6"/>
     <position name="z" class="arm_slide" joint="z" ctrlrange="-0.7 0.7"/>
     <position name="yaw" class="arm_hinge" joint="yaw"/>
-    <position name="pitch" class="arm_hinge" joint="pitch"/>
+    <position name="pitch" class="arm_hinge" joint="pitch" ctrlrange="-2.4 2.4"/>
     <position name="roll" class="arm_hinge" joint="roll"/>
     <motor name="thumb" class="pad" joint="thumb"/>
     <motor name="index" class="pad" joint="index"/>

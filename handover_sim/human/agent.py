@@ -147,8 +147,7 @@ class HumanAgent:
         p, rng = self.profile, self.rng
         sigma = p.reach.error_sigma_m.draw(rng)
         error = rng.normal(0.0, 1.0, 3) * sigma
-        lo, hi = self.obj.human_z_m
-        z_lo, z_hi = lo + 0.5 * _PAD_HALF_HEIGHT_M, hi - _PAD_HALF_HEIGHT_M
+        z_lo, z_hi = self._band()
         grasp_z = z_hi if z_lo >= z_hi else z_lo + (z_hi - z_lo) * rng.random()
         weight = self.obj.mass_kg * GRAVITY_M_PER_S2 * (
             1.0 + self.c.weight_estimate_error * (2.0 * rng.random() - 1.0)
@@ -184,7 +183,10 @@ class HumanAgent:
         self.gripping = False
         self.aim_pos = np.asarray(object_pos_m, float) + error
         self.aim_xmat = np.eye(3) if object_xmat is None else np.asarray(object_xmat, float).reshape(3, 3).copy()
-        self.felt = False
+        self.felt_pos: np.ndarray | None = None
+        self.felt_xmat: np.ndarray | None = None
+        self._was_palm = self._was_pads = False
+        self._truth_pos, self._truth_xmat = self.aim_pos.copy(), self.aim_xmat.copy()
         self.plan = plan[1:]
         self.sequence, self.events = [], []
         self.intervention = False
@@ -236,72 +238,109 @@ class HumanAgent:
         return np.array([self._front_x() + PALM_FACE_OFFSET_M + self.c.pregrasp_clearance_m, g[1], g[2]])
 
     def _palm_up(self) -> np.ndarray:
-        """Wrist angles of the touch from below: palm up, tilted by the person's tilt."""
-        return np.array([0.0, math.pi / 2 - self.tilt_rad, 0.0])
+        """Wrist angles of the touch from below: palm up, tilted toward the person."""
+        return np.array([0.0, math.pi / 2 + self.tilt_rad, 0.0])
 
     def _below_prepose(self) -> np.ndarray:
-        """Grasp-centre target that puts the palm's raised edge (toward +x) at the
-        contact point: ``contact_offset_m`` in front of the object's axis, clearance
-        below its bottom. With pitch θ = π/2 − tilt the palm normal is (−sin t, 0, cos t),
-        the hand's z axis (cos t, 0, sin t) and its x axis (sin t, 0, −cos t)."""
+        """Grasp-centre target that puts the palm's raised edge (toward −x, the robot)
+        at the contact point: ``contact_offset_m`` behind the object's axis, clearance
+        below its bottom, so the palm slopes down toward the person under the object and
+        a released object tips off it away from the robot. With pitch θ = π/2 + tilt the
+        palm normal is (sin t, 0, cos t), the hand's z axis (cos t, 0, −sin t) and its x
+        axis (−sin t, 0, −cos t); the raised edge is the palm's −z edge."""
         centre = self._region_centre()
         t = self.tilt_rad
         # The edge stays under the bottom: at most 80 % of the region's half depth out.
         offset = min(self.offset_m, 0.8 * self._half_extents()[0])
-        edge = np.array([centre[0] + offset, centre[1], self._bottom_z() - self.c.below_clearance_m])
-        face = edge - PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, math.sin(t)])
-        return face - PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, -math.cos(t)])
+        edge = np.array([centre[0] - offset, centre[1], self._bottom_z() - self.c.below_clearance_m])
+        face = edge + PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, -math.sin(t)])
+        return face + PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, math.cos(t)])
 
     def _waypoints_to(self, goal: np.ndarray, rpy: np.ndarray, speed: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
-        """Around the object's front: leave in +x first if the hand is under/near it."""
-        front = self._front_x()
-        out_x = front + PALM_FACE_OFFSET_M + _AROUND_M
+        """Path from the current target to ``goal``. A palm-forward goal is approached from
+        the front at its height: the hand first backs off to the goal's distance if it is
+        closer to the object, or comes to ``slowdown_distance_m`` in front of the goal if
+        it is farther, then moves straight in. A change of wrist orientation happens out
+        in front of the object (and, turning palm up, below its bottom)."""
+        here = self.target
         points = []
-        if self.target[0] < front + PALM_FACE_OFFSET_M + 0.5 * _AROUND_M:
-            points.append((np.array([out_x, self.target[1], self.target[2]]), self.rpy.copy(), speed))
         if rpy[1] != self.rpy[1]:
+            out_x = self._front_x() + PALM_FACE_OFFSET_M + _AROUND_M
+            if here[0] < out_x:
+                points.append((np.array([out_x, here[1], here[2]]), self.rpy.copy(), speed))
             low = min(goal[2], self._bottom_z() - 0.06) if rpy[1] > 0 else goal[2]
             points.append((np.array([out_x, goal[1], low]), rpy.copy(), speed))
+        elif rpy[1] == 0.0:
+            if here[0] < goal[0]:
+                points.append((np.array([goal[0], here[1], here[2]]), rpy.copy(), speed))
+            elif here[0] > goal[0] + self.c.slowdown_distance_m:
+                points.append((goal + np.array([self.c.slowdown_distance_m, 0.0, 0.0]), rpy.copy(), speed))
         points.append((goal.copy(), rpy.copy(), speed))
         return points
 
+    def _goal_for(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pre-pose (grasp-centre target, wrist angles) of a primitive."""
+        if name == "touch_from_below":
+            return self._below_prepose(), self._palm_up()
+        return self._front_prepose(), _PALM_FORWARD.copy()
+
+    def _adjusted_grasp(self, sense: HumanSense) -> np.ndarray:
+        """Where the hand grasps after touching the object's face: where it touched,
+        centred on the object sideways and moved into the receiver's height band only
+        if it touched outside it (world, m). Computed once from the felt pose."""
+        local = sense.object_xmat.T @ (sense.grasp_pos_m - sense.object_pos_m)
+        lo, hi = self._band()
+        dz = float(np.clip(local[2], lo, hi) - local[2]) if lo < hi else float(hi - local[2])
+        centre_y = float((sense.object_pos_m + sense.object_xmat @ np.asarray(self.obj.region_centre_m))[1])
+        goal = sense.grasp_pos_m.copy()
+        goal[1], goal[2] = centre_y, goal[2] + dz
+        return goal
+
+    def _band(self) -> tuple[float, float]:
+        """Heights of the grasp centre (object frame) that keep the pads in the band."""
+        lo, hi = self.obj.human_z_m
+        return lo + 0.5 * _PAD_HALF_HEIGHT_M, hi - _PAD_HALF_HEIGHT_M
+
     # ------------------------------------------------------------------ sequencing
 
-    def _start(self, name: str, t: float, *, first: str | None = None) -> None:
+    def _start(self, name: str, t: float, *, first: str | None = None, moving: bool = True) -> None:
+        """Begin primitive ``name``: draw its values; with ``moving`` also start the
+        transport to its pre-pose (a primitive begun by a touch sets its phase itself)."""
         self.name, self.phase, self.t_phase = name, "", t
+        self.grope_shift = np.zeros(3)
         if not self.sequence or self.sequence[-1] != name:
             self.sequence.append(name)
             self.events.append((float(t), name))
+        if name != "reach" and self.felt_pos is not None:
+            # A new primitive aims at where the object was last felt.
+            self.aim_pos, self.aim_xmat = self.felt_pos.copy(), self.felt_xmat.copy()
         d = self.draw
-        v = d.reach_speed_m_per_s
-        if name == "reach":
-            target = first
-            goal, rpy = (self._below_prepose(), self._palm_up()) if target == "touch_from_below" else (self._front_prepose(), _PALM_FORWARD)
-            self._go(self._waypoints_to(goal, rpy, v), "transport", t)
-        elif name in ("firm_grasp", "lateral_push"):
+        if name in ("firm_grasp", "lateral_push", "touch_from_below"):
             self.pads[:] = -self.c.open_force_n
-            if name == "lateral_push":
-                self.duration = math.inf if self.override else self.profile.lateral_push.duration_s.draw(self.rng)
-                self.push_n = self.profile.lateral_push.force_n.draw(self.rng)
-            self._go(self._waypoints_to(self._front_prepose(), _PALM_FORWARD, v), "transport", t)
+        if name == "lateral_push":
+            self.duration = math.inf if self.override else self.profile.lateral_push.duration_s.draw(self.rng)
+            self.push_n = self.profile.lateral_push.force_n.draw(self.rng)
         elif name == "touch_from_below":
-            self.pads[:] = -self.c.open_force_n
             self.duration = math.inf if self.override else self.profile.touch_from_below.duration_s.draw(self.rng)
             self.preload_n = self.profile.touch_from_below.preload_n.draw(self.rng)
-            self._go(self._waypoints_to(self._below_prepose(), self._palm_up(), v), "transport", t)
         elif name == "upward_pull":
             pull = self.profile.upward_pull
             self.rise_s = pull.rise_time_s.draw(self.rng)
             self.duration = math.inf if self.override else pull.hold_s.draw(self.rng)
-            lift = max(d.pull_lift_m, d.pull_load_ratio * d.weight_estimate_n / self.k)
             self.pull_base = self.target.copy()
-            self.pull_top = self.pull_base + np.array([0.0, 0.0, lift])
+            self.pull_n = d.pull_load_ratio * d.weight_estimate_n
+            # First guess of the lift for the pull force; the regulation corrects it.
+            self.lift0 = max(d.pull_lift_m, self.pull_n / self.k)
+            self.lift_correction = 0.0
             self.phase = "rise"
         elif name == "hold":
             self.duration = math.inf if self.override == "firm_grasp" else self.profile.hold.dwell_s.draw(self.rng)
             self.phase = "still"
         elif name == "give_up":
             self.phase = "still"
+        if moving and name in ("reach", "firm_grasp", "lateral_push", "touch_from_below"):
+            goal, rpy = self._goal_for(first if name == "reach" else name)
+            self._go(self._waypoints_to(goal, rpy, d.reach_speed_m_per_s), "transport", t)
 
     def _go(self, waypoints, phase: str, t: float) -> None:
         self.waypoints = list(waypoints)
@@ -325,44 +364,76 @@ class HumanAgent:
         t = float(t_s)
         dt = max(0.0, t - self.t_prev)
         self.t_prev = t
-        c = self.c
-        touching = sense.palm_n + sense.thumb_n + sense.finger_n > c.contact_threshold_n
+        thr = self.c.contact_threshold_n
+        palm, pads = sense.palm_n > thr, sense.thumb_n + sense.finger_n > thr
         if not self.intervention and t - self.t0 >= self.draw.patience_s:
             self.intervention = True
             self._start("give_up", t)
-
-        if touching and not self.gripping and self.name != "give_up":
-            self._feel(sense)
-
+        self._truth_pos, self._truth_xmat = sense.object_pos_m, sense.object_xmat
+        if palm or pads:
+            self.felt_pos, self.felt_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
+        new_touch = (palm and not self._was_palm) or (pads and not self._was_pads)
+        self._was_palm, self._was_pads = palm, pads
+        if new_touch and self.phase in ("transport", "approach", "rise") and not self.gripping:
+            self._touched(t, sense)
         self._update_grip(sense, dt)
-        handler = getattr(self, f"_step_{self.name}")
-        handler(t, dt, sense)
+        getattr(self, f"_step_{self.name}")(t, dt, sense)
         return HandCommand(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(), pad_force_n=self.pads.copy())
 
-    def _feel(self, sense: HumanSense) -> None:
-        """Correction by touch: the object is where the hand feels it."""
-        moved = np.linalg.norm(sense.object_pos_m - self.aim_pos)
-        self.aim_pos = sense.object_pos_m.copy()
-        self.aim_xmat = sense.object_xmat.copy()
-        if not self.felt or moved > 0.005:
-            self.felt = True
-            self._replan()
+    def _touched(self, t: float, sense: HumanSense) -> None:
+        """A touch while moving toward the object (the object moves too: the robot
+        brings it). The person stops where the hand is; if the palm touched the side it
+        meant to touch, the intended primitive continues from there, otherwise the hand
+        pauses and then re-aims at the object where it is felt."""
+        self.aim_pos, self.aim_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
+        if self.name == "reach":
+            # The reach ends at the touch: the intended primitive starts from here.
+            self._start(self.plan.pop(0), t, moving=False)
+        thr = self.c.contact_threshold_n
+        palm_forward = abs(self.rpy[1]) < _REACHED_RAD and sense.hand_xmat[0, 0] > 0.9
+        palm_up = self.rpy[1] > 0.0
+        from_above = sense.force_on_hand_n[2] < -0.5 * float(np.linalg.norm(sense.force_on_hand_n))
+        if sense.palm_n > thr and palm_forward and self.name in ("firm_grasp", "lateral_push"):
+            self._palm_on_face(t, sense)
+        elif sense.palm_n > thr and palm_up and from_above and self.name == "touch_from_below":
+            self._press(t, sense, np.array([0.0, 0.0, 1.0]), self.preload_n, "press")
+        else:
+            # A finger or the thumb bumped into the object: it lies on that pad's side,
+            # so the next try aims a groping step that way (the hand's y axis).
+            if sense.thumb_n + sense.finger_n > thr:
+                side = 1.0 if sense.finger_n > sense.thumb_n else -1.0
+                self.grope_shift = self.grope_shift + side * self.c.grope_step_m * sense.hand_xmat[:, 1]
+                self.aim_pos = self.aim_pos + self.grope_shift
+            self.target = sense.grasp_pos_m.copy()
+            self.phase, self.t_phase = "paused", t
 
-    def _replan(self) -> None:
-        """Re-aim the current motion at the felt object."""
-        if self.phase == "transport" and self.waypoints:
-            goal_pos, goal_rpy, speed = self.waypoints[-1]
-            if self.name == "touch_from_below" or (self.name == "reach" and goal_rpy[1] > 0):
-                goal = self._below_prepose()
-            else:
-                goal = self._front_prepose()
-            self.waypoints = self._waypoints_to(goal, goal_rpy, speed)
-        elif self.phase == "approach":
-            g = self._grasp_point()
-            self.goal[1:] = g[1:]
-        elif self.phase == "rise" and self.name == "touch_from_below":
-            b = self._below_prepose()
-            self.goal[:2] = b[:2]
+    def _palm_on_face(self, t: float, sense: HumanSense) -> None:
+        """The palm touched the object's face: light touch, then grasp where touched
+        (firm grasp), or press with the push force (lateral push)."""
+        self.aim_pos, self.aim_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
+        into = np.array([-1.0, 0.0, 0.0])
+        if self.name == "firm_grasp":
+            self.goal = self._adjusted_grasp(sense)
+            self._press(t, sense, into, self.c.palm_touch_force_n, "centre")
+        else:
+            self._press(t, sense, into, self.push_n, "press")
+
+    def _press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: str) -> None:
+        """Press along ``direction`` from where the hand touched with ``force_n``."""
+        self.press_base = sense.grasp_pos_m.copy()
+        self.press_dir, self.press_n, self.press_correction = direction, float(force_n), 0.0
+        self.target = self.press_base + direction * (self.press_n / self.k)
+        self.phase, self.t_phase = phase, t
+
+    def _regulate_press(self, felt_n: float, dt: float) -> None:
+        """Target of a press: the force's spring offset plus a slow, bounded correction
+        toward the intended force while the part touches (held when contact is lost)."""
+        c = self.c
+        if felt_n > c.contact_threshold_n:
+            self.press_correction += (self.press_n - felt_n) / self.k * dt / max(c.force_regulation_time_s, 1e-6)
+            self.press_correction = float(np.clip(self.press_correction, -c.force_regulation_range_m,
+                                                  c.force_regulation_range_m))
+        self.target = self.press_base + self.press_dir * (self.press_n / self.k + self.press_correction)
 
     def _move(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> bool:
         """Rate-limited target motion toward (goal, rpy); True when there."""
@@ -377,8 +448,14 @@ class HumanAgent:
         return float(np.linalg.norm(goal - self.target)) < _REACHED_M and float(np.max(np.abs(rpy - self.rpy))) < _REACHED_RAD
 
     def _transport(self, dt: float) -> bool:
+        """Follow the waypoints; the last one is approached slowing down to the
+        approach speed over ``slowdown_distance_m``."""
         while self.waypoints:
             goal, rpy, speed = self.waypoints[0]
+            if len(self.waypoints) == 1:
+                slow = self.draw.approach_speed_m_per_s
+                dist = float(np.linalg.norm(goal - self.target))
+                speed = max(slow, min(speed, slow + (speed - slow) * dist / max(self.c.slowdown_distance_m, 1e-6)))
             if not self._move(goal, rpy, speed, dt):
                 return False
             self.waypoints.pop(0)
@@ -411,6 +488,16 @@ class HumanAgent:
 
     # ----------------------------------------------------------------- primitives
 
+    def _paused(self, t: float) -> bool:
+        """After an unexpected touch: still, then re-aim the primitive at the felt
+        object from where the hand is. True while paused."""
+        if self.phase != "paused":
+            return False
+        if t - self.t_phase >= self.c.touch_pause_s:
+            goal, rpy = self._goal_for(self.name)
+            self._go(self._waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
+        return True
+
     def _step_reach(self, t: float, dt: float, sense: HumanSense) -> None:
         if self._transport(dt):
             self._next(t)
@@ -420,64 +507,65 @@ class HumanAgent:
         g = self._grasp_point()
         return np.array([self._front_x() - PALM_FACE_OFFSET_M - self.c.search_depth_m, g[1], g[2]])
 
-    def _approach(self, t: float, dt: float, sense: HumanSense, *, on_contact: str) -> None:
-        """Transport to the pre-pose, approach (−x) until the palm feels the object,
-        slide to the felt grasp point ("centre"), then enter ``on_contact``. Nothing
-        felt by ``search_depth_m`` past the expected axis → grope (re-aim)."""
+    def _approach(self, t: float, dt: float, sense: HumanSense) -> None:
+        """Transport to the pre-pose, then approach (−x) slowly until the palm touches
+        (``_touched`` takes over). Nothing felt ``search_depth_m`` past the expected
+        face → grope (re-aim)."""
+        if self._paused(t):
+            return
         if self.phase == "transport":
             if self._transport(dt):
                 self.goal = self._approach_goal()
                 self.phase, self.t_phase = "approach", t
-            return
-        if self.phase == "centre":
-            # Palm on the object: slide over its face to the felt grasp point, then act.
-            g = self._grasp_point()
-            if self._move(np.array([self.target[0], g[1], g[2]]), _PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
-                self.phase, self.t_phase = on_contact, t
-            return
-        if self.phase != "approach":
-            return
-        if sense.palm_n > self.c.contact_threshold_n:
-            self.target = sense.grasp_pos_m.copy()
-            self.target[0] -= self.c.palm_contact_depth_m
-            self.phase, self.t_phase = "centre", t
-            return
-        if self._move(self.goal, _PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
-            self._regrope(t)
+        elif self.phase == "approach":
+            if sense.palm_n > self.c.contact_threshold_n:
+                self._palm_on_face(t, sense)
+            elif self._move(self.goal, _PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
+                self._regrope(t)
 
     def _regrope(self, t: float) -> None:
         """Nothing where expected: grope until the object is found (re-aim at it)."""
-        self.felt = False
         self.aim_pos = self._truth_pos.copy()
         self.aim_xmat = self._truth_xmat.copy()
         self.pads[:] = -self.c.open_force_n
         self.gripping = False
-        name = self.name
-        self.name = ""
-        self._start_again(name, t)
-
-    def _start_again(self, name: str, t: float) -> None:
-        self.name = name
-        v = self.draw.reach_speed_m_per_s
-        if name == "touch_from_below":
-            self._go(self._waypoints_to(self._below_prepose(), self._palm_up(), v), "transport", t)
-        else:
-            self._go(self._waypoints_to(self._front_prepose(), _PALM_FORWARD, v), "transport", t)
+        goal, rpy = self._goal_for(self.name)
+        self._go(self._waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
 
     def _step_firm_grasp(self, t: float, dt: float, sense: HumanSense) -> None:
-        self._truth(sense)
-        if self.phase in ("transport", "approach", "centre"):
-            self._approach(t, dt, sense, on_contact="close")
-            if self.phase == "close":
-                self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
-                # Equal free closing speed of all pads: v = F / damping.
-                self.pads[:] = self.close_n
-            return
         thr = self.c.contact_threshold_n
+        if self.phase in ("transport", "approach", "paused"):
+            self._approach(t, dt, sense)
+            return
+        if self.phase == "centre":
+            # Still for a moment after the touch, then slide lightly over the face to the
+            # grasp point chosen at the touch (the person does not chase a yielding object).
+            if t - self.t_phase >= self.c.touch_pause_s:
+                delta = self.goal - self.press_base
+                delta[0] = 0.0
+                dist, step = float(np.linalg.norm(delta)), self.draw.approach_speed_m_per_s * dt
+                self.press_base = self.press_base + (delta if dist <= step else delta * (step / dist))
+                if dist <= step:
+                    self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
+                    # Equal free closing speed of all pads: v = F / damping.
+                    self.pads[:] = self.close_n
+                    self.phase, self.t_phase = "close", t
+            self._regulate_press(sense.palm_n, dt)
+            return
         if self.phase == "close":
-            if sense.thumb_n > thr and sense.finger_n > thr:
+            self._regulate_press(sense.palm_n, dt)
+            if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
+                # The pads closed on something that is not the object (the robot's
+                # fingers above the receiver's part): open and grasp a step lower.
+                self.pads[:] = -self.c.open_force_n
+                self.goal = self.press_base.copy()
+                self.goal[2] = max(self.goal[2] - 0.5 * self.c.grope_step_m, self.aim_pos[2] + self._band()[0])
+                self.phase, self.t_phase = "centre", t
+            elif sense.thumb_n > thr and sense.finger_n > thr:
+                # Gripped: stop pressing, hold the hand where it is.
                 self.gripping = True
                 self.grip_n = self.close_n
+                self.target = sense.grasp_pos_m.copy()
                 self.phase, self.t_phase = "squeeze", t
             elif t - self.t_phase > self.c.close_timeout_s:
                 self._regrope(t)
@@ -488,22 +576,22 @@ class HumanAgent:
             self._next(t)
 
     def _step_lateral_push(self, t: float, dt: float, sense: HumanSense) -> None:
-        self._truth(sense)
-        if self.phase in ("transport", "approach", "centre"):
-            self._approach(t, dt, sense, on_contact="press")
-            if self.phase == "press":
-                self.target[0] = sense.grasp_pos_m[0] - self.push_n / self.k
+        if self.phase in ("transport", "approach", "paused"):
+            self._approach(t, dt, sense)
             return
-        if self.phase == "press" and t - self.t_phase >= self.duration:
-            self.goal = self.target + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
-            self.phase, self.t_phase = "retreat", t
+        if self.phase == "press":
+            self._regulate_press(sense.palm_n, dt)
+            if t - self.t_phase >= self.duration:
+                self.goal = self.target + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
+                self.phase, self.t_phase = "retreat", t
         elif self.phase == "retreat":
             if self._move(self.goal, self.rpy, self.draw.reach_speed_m_per_s, dt):
                 self._next(t)
 
     def _step_touch_from_below(self, t: float, dt: float, sense: HumanSense) -> None:
-        self._truth(sense)
         c = self.c
+        if self._paused(t):
+            return
         if self.phase == "transport":
             if self._transport(dt):
                 b = self._below_prepose()
@@ -512,29 +600,40 @@ class HumanAgent:
             return
         if self.phase == "rise":
             if sense.palm_n > c.contact_threshold_n:
-                self.target = sense.grasp_pos_m.copy()
-                self.target[2] += self.preload_n / self.k
-                self.phase, self.t_phase = "press", t
+                self.aim_pos, self.aim_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
+                self._press(t, sense, np.array([0.0, 0.0, 1.0]), self.preload_n, "press")
             elif self._move(self.goal, self._palm_up(), self.draw.approach_speed_m_per_s, dt):
                 self._regrope(t)
-        elif self.phase == "press" and t - self.t_phase >= self.duration:
-            self.goal = self.target - np.array([0.0, 0.0, 0.05])
-            self.phase, self.t_phase = "retreat", t
+        elif self.phase == "press":
+            self._regulate_press(sense.palm_n, dt)
+            if t - self.t_phase >= self.duration:
+                self.goal = self.target - np.array([0.0, 0.0, 0.05])
+                self.phase, self.t_phase = "retreat", t
         elif self.phase == "retreat":
             if self._move(self.goal, self.rpy, self.draw.reach_speed_m_per_s, dt):
                 self._next(t)
 
     def _step_upward_pull(self, t: float, dt: float, sense: HumanSense) -> None:
+        """Lift the target so the hand pulls with ``pull_load_ratio`` × the expected
+        weight: a first-guess lift, slowly corrected by the felt pull (the robot yields
+        under the pull, so a fixed lift would pull less)."""
+        c = self.c
         s = min(1.0, (t - self.t_phase) / max(self.rise_s, 1e-6))
-        if self.phase == "rise":
-            self.target = self.pull_base + (self.pull_top - self.pull_base) * s
-            if s >= 1.0:
+        if self.phase in ("rise", "pull"):
+            wanted = self.pull_n * (s if self.phase == "rise" else 1.0)
+            pulled = -float(sense.force_on_hand_n[2])
+            self.lift_correction += (wanted - pulled) / self.k * dt / max(c.force_regulation_time_s, 1e-6)
+            base_lift = self.lift0 * (s if self.phase == "rise" else 1.0)
+            lift = float(np.clip(base_lift + self.lift_correction, 0.0, c.pull_lift_max_m))
+            self.lift_correction = lift - base_lift
+            self.lift = lift
+            self.target = self.pull_base + np.array([0.0, 0.0, lift])
+            if self.phase == "rise" and s >= 1.0:
                 self.phase, self.t_phase = "pull", t
-        elif self.phase == "pull":
-            if t - self.t_phase >= self.duration:
+            elif self.phase == "pull" and t - self.t_phase >= self.duration:
                 self.phase, self.t_phase = "lower", t
         elif self.phase == "lower":
-            self.target = self.pull_top + (self.pull_base - self.pull_top) * s
+            self.target = self.pull_base + np.array([0.0, 0.0, self.lift * (1.0 - s)])
             if s >= 1.0:
                 self._next(t)
 
@@ -544,11 +643,6 @@ class HumanAgent:
 
     def _step_give_up(self, t: float, dt: float, sense: HumanSense) -> None:
         return
-
-    def _truth(self, sense: HumanSense) -> None:
-        # Where groping would find the object (used only by _regrope).
-        self._truth_pos = sense.object_pos_m
-        self._truth_xmat = sense.object_xmat
 
     # ----------------------------------------------------------------- reporting
 

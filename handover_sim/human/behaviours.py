@@ -187,8 +187,21 @@ class AgentConstants:
     close_timeout_s: float
     #: Wrist rotation speed while re-orienting (rad/s).
     rotation_speed_rad_per_s: float
-    #: Light palm contact kept after the approach stops, as a target depth (m).
-    palm_contact_depth_m: float
+    #: Light palm touch kept on the object's face before the fingers close (N).
+    palm_touch_force_n: float
+    #: Time constant of the slow correction that keeps a pressing force (light touch,
+    #: preload, push, pull) at its intended value while the robot yields or moves (s).
+    force_regulation_time_s: float
+    #: Largest correction of the pressing target by that regulation (m).
+    force_regulation_range_m: float
+    #: Still time after an unexpected touch before the intended motion continues (s).
+    touch_pause_s: float
+    #: Sideways re-aim after a finger or the thumb bumps into the object (m).
+    grope_step_m: float
+    #: Distance before a transport's goal over which the hand slows to the approach speed (m).
+    slowdown_distance_m: float
+    #: Largest target lift of an upward pull (m).
+    pull_lift_max_m: float
 
 
 @dataclass(frozen=True, kw_only=True)
