@@ -8,7 +8,7 @@ import pytest
 
 from handover_sim.human.behaviours import Range, load_behaviours
 from handover_sim.human.population import load_participants
-from tests.human.standin import catalogue, fixed_profile
+from tests.human.robot_probe import fixed_profile
 
 
 def _fixed(value: float) -> Range:
@@ -48,6 +48,14 @@ def quick_person(person):
 
 
 @pytest.fixture(scope="session")
+def participants_dir(tmp_path_factory):
+    """Where the test participants' files are written (read back by path)."""
+    return tmp_path_factory.mktemp("participants")
+
+
+@pytest.fixture(scope="session")
 def objects():
-    """The object catalogue (None while the objects package is unavailable)."""
-    return catalogue()
+    """The object catalogue."""
+    from handover_sim.objects import load_catalog
+
+    return load_catalog()

@@ -10,9 +10,10 @@ import pytest
 from handover_sim.errors import ConfigError
 from handover_sim.human.agent import HumanAgent, ObjectFacts
 from handover_sim.human.hand import HumanSense
-from tests.human.standin import FALLBACK, StandIn, box_facts
+from handover_sim.objects import get_object
+from tests.human.robot_probe import ProbeTrial
 
-FACTS = box_facts(FALLBACK["medium"])
+FACTS = ObjectFacts.from_spec(get_object("potted_meat_can"))
 OBJECT_POS = np.array([0.55, 0.0, 0.9])
 
 
@@ -78,21 +79,21 @@ def test_patience_exceeded_requests_intervention(person, library):
     assert agent.draw.patience_s == pytest.approx(np.mean(person.give_up.patience_s.as_list()))
 
 
-def _trajectory(profile, library, seed: int, seconds: float = 3.0):
-    s = StandIn(FALLBACK["medium"], profile, library, seed=seed)
+def _trajectory(profile, directory, seed: int, seconds: float = 3.0):
+    p = ProbeTrial("potted_meat_can", profile, directory, behaviour=None, seed=seed)
     rows = []
     for _ in range(int(seconds / 0.01)):
-        s.step(10)
-        rows.append(np.concatenate([s.agent.target, s.agent.rpy, s.agent.pads, s.data.qpos]))
-    assert not s.data.xfrc_applied.any() and not s.data.qfrc_applied.any()  # only contacts push
-    return np.array(rows), list(s.agent.events)
+        p.step(10)
+        rows.append(np.concatenate([p.agent.target, p.agent.rpy, p.agent.pads, p.data.qpos]))
+    assert p.applied_forces_zero()  # only contacts push
+    return np.array(rows), list(p.agent.events)
 
 
-def test_same_seed_same_trajectory_different_seed_different_timing(pilot, library):
+def test_same_seed_same_trajectory_different_seed_different_timing(pilot, participants_dir):
     explorer = pilot["X02"]
-    a, events_a = _trajectory(explorer, library, seed=11)
-    b, events_b = _trajectory(explorer, library, seed=11)
-    c, events_c = _trajectory(explorer, library, seed=12)
+    a, events_a = _trajectory(explorer, participants_dir, seed=11)
+    b, events_b = _trajectory(explorer, participants_dir, seed=11)
+    c, events_c = _trajectory(explorer, participants_dir, seed=12)
     np.testing.assert_array_equal(a, b)
     assert events_a == events_b
     assert not np.array_equal(a, c)
@@ -101,8 +102,6 @@ def test_same_seed_same_trajectory_different_seed_different_timing(pilot, librar
 
 
 def test_object_facts_from_catalogue(objects):
-    if objects is None:
-        pytest.skip("object catalogue not available")
     facts = ObjectFacts.from_spec(objects["mug"])
     lo, hi = facts.human_z_m
     assert facts.mass_kg == objects["mug"].mass_kg

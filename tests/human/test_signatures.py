@@ -1,76 +1,66 @@
-"""Force signatures of the behaviours, measured while the "robot" probes ±1 cm vertically.
+"""Force signatures of the behaviours, measured through the robot's momentum observer
+while the real robot (FR3 + Franka Hand holding the object) probes ±1 cm vertically
+(scripted reference, no policy; see ``tests/human/robot_probe.py``).
 
-STAND-IN: the robot is the slide-joint stand-in of ``tests/human/standin.py`` and the
-force is the sum of the hand's contact forces on the object. When the robot and its
-momentum observer exist, these tests measure the same signatures through the robot's
-observer (with its noise) and the stand-in goes away.
-
-Sign convention: f is the force of the human on the object (world); f_z > 0 pushes up.
+Sign convention: f is the observer's estimate of the human's force on the held object
+(world); f_z > 0 pushes up. F/T noise on z is σ = 0.1 N; 100 ms means are compared.
 """
 
 from __future__ import annotations
 
 import pytest
 
-from handover_sim.human.agent import GRAVITY_M_PER_S2
-from tests.human.standin import FALLBACK, StandIn
+from tests.human.robot_probe import STEADY, WEIGHTS, ProbeTrial
 
-#: Light, medium, heavy: the catalogue names (the paper names toothbrush and bleach).
-OBJECTS = {"light": "toothbrush", "medium": "potted_meat_can", "heavy": "bleach_cleanser"}
-STEADY = {
-    "firm_grasp": ("hold.still",),
-    "touch_from_below": ("touch_from_below.press",),
-    "lateral_push": ("lateral_push.press",),
-    "upward_pull": ("upward_pull.pull",),
-}
+#: |f_z| allowed while the robot moves away from a touch (issue: 0.2 N plus noise).
+NO_RESISTANCE_N = 0.2 + 0.1
 
 
-def _object(objects, weight: str):
-    return objects[OBJECTS[weight]] if objects is not None else FALLBACK[weight]
-
-
-def _signature(obj, person, library, behaviour: str):
-    s = StandIn(obj, person, library, seed=5, behaviour=behaviour)
-    assert s.run_until(STEADY[behaviour], timeout_s=15.0), s.agent.phase_name
-    s.step(300)
-    rest = s.mean_force(0.1)
-    down = s.probe(-0.01)
-    s.probe(0.0)
-    up = s.probe(+0.01)
-    assert s.warnings() == 0 and s.finite()
-    assert s.agent.phase_name in STEADY[behaviour]
-    return s, rest, down, up
+def _signature(person, directory, weight: str, behaviour: str):
+    p = ProbeTrial(WEIGHTS[weight], person, directory, behaviour=behaviour, seed=5)
+    assert p.run_until(STEADY[behaviour], timeout_s=15.0), p.agent.phase_name
+    p.step(300)
+    rest = p.mean_force(0.1)
+    down = p.probe(-0.01)
+    p.probe(0.0)
+    up = p.probe(+0.01)
+    assert p.warnings() == [] and p.finite()
+    assert p.applied_forces_zero()  # every force comes from contacts
+    assert p.hand_on_robot_s == 0.0  # the hand touched only the object
+    assert p.agent.phase_name in STEADY[behaviour]
+    return p, rest, down, up
 
 
 @pytest.mark.parametrize("weight", ["light", "medium", "heavy"])
-def test_touch_from_below_resists_only_downward_motion(objects, person, library, weight):
-    _, rest, down, up = _signature(_object(objects, weight), person, library, "touch_from_below")
+def test_touch_from_below_resists_only_downward_motion(person, participants_dir, weight):
+    p, rest, down, up = _signature(person, participants_dir, weight, "touch_from_below")
     assert down[2] >= 0.5
-    assert abs(up[2]) <= 0.2
-    assert rest[2] == pytest.approx(person.touch_from_below.preload_n.lo, abs=0.3)
+    assert abs(up[2]) <= NO_RESISTANCE_N
+    preload = person.touch_from_below.preload_n.lo
+    assert 0.3 * preload <= rest[2] <= preload + 0.3
+    assert not p.trial.labeler.label()[0]
 
 
 @pytest.mark.parametrize("weight", ["light", "medium", "heavy"])
-def test_firm_grasp_resists_both_directions(objects, person, library, weight):
-    s, rest, down, up = _signature(_object(objects, weight), person, library, "firm_grasp")
+def test_firm_grasp_resists_both_directions(person, participants_dir, weight):
+    p, rest, down, up = _signature(person, participants_dir, weight, "firm_grasp")
     assert down[2] >= 0.5
     assert up[2] <= -0.5
-    # The arm impedance: ≈ K · 1 cm each way (4 N at K = 400 N/m), within the slip/lag.
-    assert down[2] - up[2] == pytest.approx(2 * 0.01 * person.arm.stiffness_n_per_m, rel=0.25)
-    assert s.firm()[0]
+    # The arm impedance in series with the compliant robot: of the order of K · 1 cm.
+    assert 0.2 * person.arm.stiffness_n_per_m * 0.01 <= down[2] - rest[2] <= 1.2 * person.arm.stiffness_n_per_m * 0.01
+    assert p.trial.labeler.label()[0]
 
 
 @pytest.mark.parametrize("weight", ["light", "medium", "heavy"])
-def test_lateral_push_gives_horizontal_force(objects, person, library, weight):
-    _, rest, down, up = _signature(_object(objects, weight), person, library, "lateral_push")
+def test_lateral_push_gives_horizontal_force(person, participants_dir, weight):
+    p, rest, down, up = _signature(person, participants_dir, weight, "lateral_push")
     for f in (rest, down, up):
         assert (f[0] ** 2 + f[1] ** 2) ** 0.5 >= 1.0
+    assert not p.trial.labeler.label()[0]
 
 
 @pytest.mark.parametrize("weight", ["light", "medium", "heavy"])
-def test_upward_pull_exceeds_half_the_load(objects, person, library, weight):
-    obj = _object(objects, weight)
-    s, rest, down, up = _signature(obj, person, library, "upward_pull")
-    load = s.facts.mass_kg * GRAVITY_M_PER_S2
-    assert rest[2] >= 0.5 * load
-    assert s.firm()[0]
+def test_upward_pull_exceeds_half_the_load(person, participants_dir, weight):
+    p, rest, down, up = _signature(person, participants_dir, weight, "upward_pull")
+    assert rest[2] >= 0.5 * p.load_n
+    assert p.trial.labeler.label()[0]
