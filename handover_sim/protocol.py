@@ -44,8 +44,14 @@ class TrialSettings:
     settle_after_release_s: float = 1.0
     #: Robot start-pose box (TCP, robot base frame).
     start_pose: StartPoseRange = field(default_factory=StartPoseRange)
+    #: The robot's operational range: r_d is kept in this box around the start-pose
+    #: centre (half extents, m). The paper guided participants back by voice when
+    #: their hand left the robot's operational range; the robot itself never leaves it.
+    workspace_half_extent_m: tuple[float, float, float] = (0.15, 0.20, 0.15)
 
     def __post_init__(self) -> None:
+        if len(self.workspace_half_extent_m) != 3 or not all(h > 0 for h in self.workspace_half_extent_m):
+            raise ConfigError("needs 3 positive half extents (m)", field="trial.workspace_half_extent_m")
         for name in ("max_duration_s", "settle_after_release_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -133,7 +139,7 @@ def _positive_int(data: dict[str, Any], key: str, *, file: Path) -> int:
 
 _KEYS = {"name", "population", "participants", "objects", "objects_per_participant",
          "participants_per_object", "methods", "master_seed", "behaviour", "trial"}
-_TRIAL_KEYS = {"max_duration_s", "settle_after_release_s", "start_pose"}
+_TRIAL_KEYS = {"max_duration_s", "settle_after_release_s", "start_pose", "workspace_half_extent_m"}
 
 
 def load_experiment(name_or_path: str | Path) -> ExperimentConfig:
@@ -164,7 +170,7 @@ def load_experiment(name_or_path: str | Path) -> ExperimentConfig:
     try:
         start = trial_table.get("start_pose", {})
         trial = TrialSettings(
-            **{k: v for k, v in trial_table.items() if k != "start_pose"},
+            **{k: (tuple(v) if isinstance(v, list) else v) for k, v in trial_table.items() if k != "start_pose"},
             start_pose=StartPoseRange(**{k: tuple(v) for k, v in start.items()}),
         )
     except (ConfigError, TypeError) as err:

@@ -44,6 +44,8 @@ Outcome = Literal["success", "premature_release", "no_release", "sim_error"]
 OBJECT_BODY = "object"
 #: Human contact force on the object that counts as touching it (N).
 CONTACT_FORCE_N = 0.1
+#: Distance of the object's grasp point from the TCP that means it left the fingers (m).
+OBJECT_LOST_M = 0.03
 #: How often the state is checked for divergence and MuJoCo warnings (steps).
 CHECK_EVERY = 50
 #: Columns that depend on the machine, not on the simulation.
@@ -134,6 +136,10 @@ class Trial:
         self.sense = None
         self.release_time_s: float | None = None
         self.first_contact_time_s: float | None = None
+        centre = np.asarray(self.settings.start_pose.center_m)
+        half = np.asarray(self.settings.workspace_half_extent_m)
+        self._workspace_lo, self._workspace_hi = centre - half, centre + half
+        self._target = np.zeros(3)
 
     # --------------------------------------------------------------------- setup
     def setup(self) -> None:
@@ -145,6 +151,7 @@ class Trial:
         self.rig.grasp(OBJECT_BODY, tcp_in_object_m=np.asarray(self.object.grasp.tcp_in_object_m),
                        width_m=self.object.grasp.width_m, rotation=object_rotation)
         self.load_n = self.rig.hold_and_measure_load()
+        self._grasp_point = np.asarray(self.object.grasp.tcp_in_object_m, dtype=float)
         self._check("setup")
         # The participant is told the object and where it is held (the announced pose).
         self.agent.reset(t_s=0.0, hand_pos_m=self.hand.grasp_position(),
@@ -153,6 +160,11 @@ class Trial:
         self.rig.camera.reset(0.0, self.hand.palm_position())
         self.observation = self.rig.observation(0.0, self.rig.camera.estimate)
         self.policy.reset(self.load_n, self.observation)
+
+    def _object_lost(self) -> bool:
+        """The grasp point has left the fingers (> 3 cm from the TCP) without a release."""
+        grasp_point = self.data.xpos[self.object_id] + self.data.xmat[self.object_id].reshape(3, 3) @ self._grasp_point
+        return float(np.linalg.norm(grasp_point - self.rig.state.position)) > OBJECT_LOST_M
 
     def _check(self, where: str) -> None:
         data = self.data
@@ -212,7 +224,8 @@ class Trial:
             released_now = False
             if self.release_time_s is None:
                 action = self.action = self.policy.step(obs)
-                rig.controller.set_target(action.reference_m)
+                np.clip(action.reference_m, self._workspace_lo, self._workspace_hi, out=self._target)
+                rig.controller.set_target(self._target)
                 released_now = bool(action.release)
             if released_now:
                 # The label is what the contacts were when the robot decided to let go.
@@ -227,6 +240,9 @@ class Trial:
             if self.release_time_s is None:
                 if touching:
                     self.labeler.update(data)
+                if steps % CHECK_EVERY == 0 and self._object_lost():
+                    result.reason = "object knocked out of the gripper before any release"
+                    break
             else:
                 self.drop.update(data, t)
             if recorder:

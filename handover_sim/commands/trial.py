@@ -89,4 +89,6 @@ def _run(args: argparse.Namespace) -> int:
         print(f"  firm at release: {result.firm}, dropped: {result.dropped}; {times}")
         print(f"  behaviours: {' > '.join(result.behaviours)}; load L = {result.load_n:.3f} N; "
               f"peak |f| {result.peak_force_n:.2f} N; simulated {result.sim_time_s:.1f} s in {result.wall_time_s:.1f} s")
+    if recorder is not None and not args.json:
+        print(f"  recording: {recorder.written}")
     return 1 if result.outcome == "sim_error" else 0
