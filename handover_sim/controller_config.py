@@ -64,3 +64,9 @@ class ControllerConfig:
             return cls(**dict(data))
         except ConfigError as err:
             raise ConfigError(str(err).split(": ", 1)[-1], file=file, entry="controller", field=err.field) from None
+
+
+def pilot_tuned() -> ControllerConfig:
+    """The controller of the shipped policies (policies/*.toml): the DESIGN start values
+    with D and k tuned on the pilot population (the policy files give the figures)."""
+    return ControllerConfig(position_gain_per_s=4.0, velocity_damping_per_s=100.0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from handover_sim import paths
 from handover_sim.closed_loop import LoopGains, closed_loop_step
-from handover_sim.controller_config import ControllerConfig
+from handover_sim.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.rig import RobotRig
 from handover_sim.robot import ARM_JOINTS, GRAVITY, load_model
 from handover_sim.scene import add_test_payload, compile_spec, scene_spec
@@ -174,31 +174,34 @@ def check_observer(force_n: float = 2.0) -> list[CheckResult]:
             final_error < 0.05 and abs(tau * gain - 1.0) < 0.25,
             {"final_error_pct": final_error * 100, "time_constant_ms": tau * 1e3, "expected_ms": 1e3 / gain},
         ))
-    # Noise on: the output noise is the F/T noise low-passed by the observer,
-    # variance σ² a/(2 − a) per axis with a = K dt.
-    rig = payload_rig(0.5, sensing=SensingConfig(), seed=1)
+    # Noise on: the F/T noise does not act on the physics (the controller does not use
+    # the sensor), so the noisy run follows the noise-free one exactly and their
+    # difference is the observer's output noise: the F/T noise low-passed by the
+    # observer, variance σ² a/(2 − a) per axis with a = K dt.
     applied = np.array([0.0, 0.0, force_n])
-    _apply_test_force(rig, applied)
-    for _ in range(200):
-        rig.step()
-    steps = round(2.0 / rig.dt)
-    trace = np.empty((steps, 3))
-    for i in range(steps):
-        rig.step()
-        trace[i] = rig.interaction_force
+    traces = []
+    for sensing in (SensingConfig().noise_free(), SensingConfig()):
+        rig = payload_rig(0.5, sensing=sensing, seed=1)
+        _apply_test_force(rig, applied)
+        steps = round(2.0 / rig.dt)
+        trace = np.empty((steps, 3))
+        for i in range(steps):
+            rig.step()
+            trace[i] = rig.interaction_force
+        traces.append(trace)
     cfg = rig.sensing
     a = cfg.observer_gain_per_s * rig.dt
     sigma_site = np.array([cfg.force_noise_xy_n, cfg.force_noise_xy_n, cfg.force_noise_z_n])
     rotation = rig.data.site_xmat[rig.index.ft_site].reshape(3, 3)
     sigma_world = np.sqrt((rotation**2) @ sigma_site**2) * math.sqrt(a / (2 - a))
-    error = trace - applied
+    error = (traces[1] - traces[0])[200:]
     rms_ratio = np.sqrt((error**2).mean(axis=0)) / sigma_world
     peak = float((np.abs(error) / sigma_world).max())
     results.append(CheckResult(
         "observer within the noise band (noise on)",
-        bool(np.all(rms_ratio < 1.5)) and peak < 5.0,
-        {"rms_over_predicted_sigma_max": float(rms_ratio.max()), "peak_over_sigma": peak,
-         "predicted_sigma_z_n": float(sigma_world[2])},
+        bool(np.all(np.abs(rms_ratio - 1.0) < 0.2)) and peak < 5.0,
+        {"rms_over_predicted_sigma_max": float(rms_ratio.max()), "rms_over_predicted_sigma_min": float(rms_ratio.min()),
+         "peak_over_sigma": peak, "predicted_sigma_z_n": float(sigma_world[2])},
     ))
     return results
 
@@ -220,14 +223,17 @@ def integrate_planning_model(
     return trace
 
 
-def check_planning_model(horizon_s: float = 0.25) -> list[CheckResult]:
+def check_planning_model(horizon_s: float = 0.25, controller: ControllerConfig | None = None) -> list[CheckResult]:
     """Closed loop vs the paper's planning model for a 2 cm step in r_d, without and
-    with a constant external force on the held object."""
+    with a constant external force on the held object, for `controller` (default: the
+    DESIGN start values)."""
+    controller = controller or ControllerConfig()
+    gains = f"k {controller.position_gain_per_s:g}, D {controller.velocity_damping_per_s:g}"
     results = []
     for label, force in (("no force", np.zeros(3)), ("2 N down", np.array([0.0, 0.0, -2.0])),
                          ("2 N lateral", np.array([0.0, 2.0, 0.0]))):
         for step_label, step in (("up", np.array([0, 0, 0.02])), ("down", np.array([0, 0, -0.02]))):
-            rig = payload_rig(0.5, sensing=SensingConfig().noise_free())
+            rig = payload_rig(0.5, sensing=SensingConfig().noise_free(), controller=controller)
             config = rig.controller.config
             rig.begin_step()
             state = rig.state
@@ -252,7 +258,7 @@ def check_planning_model(horizon_s: float = 0.25) -> list[CheckResult]:
             rms = float(np.sqrt(((sim - model) ** 2).sum(axis=1).mean()))
             scale = float(np.sqrt((model**2).sum(axis=1).mean()))
             results.append(CheckResult(
-                f"closed loop vs planning model, step {step_label}, {label}",
+                f"closed loop vs planning model ({gains}), step {step_label}, {label}",
                 rms / scale < 0.10,
                 {"rms_error_pct": 100 * rms / scale, "peak_speed_mps": float(np.abs(sim[:, 2]).max())},
             ))
@@ -287,6 +293,7 @@ def run_all() -> list[CheckResult]:
     results = [check_forward_kinematics(), check_load_and_drift()]
     results += check_observer()
     results += check_planning_model()
+    results += check_planning_model(controller=pilot_tuned())
     results += check_scenes()
     return results
 

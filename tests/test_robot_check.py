@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from handover_sim import robot_check
+from handover_sim.controller_config import pilot_tuned
 
 
 def test_forward_kinematics_matches_dh_table_at_20_configurations():
@@ -46,6 +47,11 @@ def test_closed_loop_matches_planning_model():
         assert result.figures["rms_error_pct"] < 10.0, result.format()
     # The step is large enough to saturate at v_max without force: the clip is exercised.
     assert results[0].figures["peak_speed_mps"] > 0.09
+
+
+def test_closed_loop_matches_planning_model_with_the_trials_controller():
+    for result in robot_check.check_planning_model(horizon_s=0.25, controller=pilot_tuned()):
+        assert result.figures["rms_error_pct"] < 10.0, result.format()
 
 
 def test_every_scene_compiles_and_steps_without_warnings():

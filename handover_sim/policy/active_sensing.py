@@ -10,7 +10,7 @@ import numpy as np
 
 from handover_sim.closed_loop import CONTROL_DT_S, LoopGains
 from handover_sim.contact_model import BayesianContactModel
-from handover_sim.controller_config import ControllerConfig
+from handover_sim.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
 from handover_sim.observation import Action, Observation
 from handover_sim.planner import PlanResult, ProbePlanner
@@ -63,7 +63,7 @@ class ActiveSensingConfig:
     #: Regularisation c_reg of ‖r_d − q‖ (nats per m).
     regularization_per_m: float = 1.0
     #: Robot controller parameters; the planner predicts exactly this loop.
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller: ControllerConfig = field(default_factory=pilot_tuned)
 
     def __post_init__(self) -> None:
         check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")

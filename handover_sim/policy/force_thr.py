@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from handover_sim.controller_config import ControllerConfig
+from handover_sim.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.observation import Observation
 from handover_sim.policy.config import check
 from handover_sim.policy.threshold import ThresholdPolicy, check_rates
@@ -29,7 +29,7 @@ class ForceThrConfig:
     #: Rate of the release check (Hz), at most the 1 kHz step rate.
     release_check_rate_hz: float = 1000.0
     #: Robot controller parameters for trials with this policy.
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller: ControllerConfig = field(default_factory=pilot_tuned)
 
     def __post_init__(self) -> None:
         check(self.release_force_n > 0, "release_force_n", f"must be > 0 N, got {self.release_force_n}")

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from handover_sim.controller_config import ControllerConfig
+from handover_sim.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.errors import ConfigError
 from handover_sim.paths import policy_file
 from handover_sim.policy import (
@@ -42,10 +43,12 @@ def test_unknown_name_lists_valid_names():
 
 @pytest.mark.parametrize("name", ["active_sensing", "force_thr", "weight_thr"])
 def test_shipped_files_equal_defaults_and_paper(name):
-    """The shipped TOMLs hold the paper / DESIGN values (= the dataclass defaults)."""
+    """The shipped TOMLs hold the paper / DESIGN values (= the dataclass defaults), with
+    the controller tuned on the pilot, the same for every method."""
     cls, cfg = load_policy_config(name)
     assert cfg == cls.config_class()
-    assert cfg.controller == ControllerConfig()
+    assert cfg.controller == pilot_tuned()
+    assert replace(cfg.controller, position_gain_per_s=8.0, velocity_damping_per_s=30.0) == ControllerConfig()
     assert load_policy(policy_file(name)).config == cfg  # by path too
 
 
