@@ -17,11 +17,7 @@ from tests.human.robot_probe import ProbeTrial
 NAMES = sorted(load_catalog())
 #: Every fifth object (6 of 30), for the default run.
 SAMPLE = NAMES[::5]
-#: The padlock's receiver band lies within reach of the robot's fingertips: the pads
-#: close on the robot's fingers at every height the band allows (reported, not fixed
-#: here: object catalogue / grasp geometry).
-HOLD_CASES = [pytest.param(n, marks=pytest.mark.xfail(reason="receiver band overlaps the robot's fingers", run=False))
-              if n == "padlock" else n for n in NAMES]
+HOLD_CASES = NAMES
 
 
 def _release_after(name, person, directory, behaviour, steady, seconds):

@@ -54,12 +54,18 @@ def test_grasp_widths_follow_the_reference_except_the_documented_changes(catalog
             assert obj.grasp.width_m == pytest.approx(reference), name
 
 
+#: Objects whose TCP height is moved inside the reference band (reason in the catalogue):
+#: the padlock's fingers sit low so the receiver has the upper body and shackle.
+CHANGED_TCP_HEIGHTS = {"padlock": 0.0185}
+
+
 def test_grasp_band_and_tcp_follow_the_reference(catalog, reference_rows):
     for name, obj in catalog.items():
         row = reference_rows[name]
         assert obj.grasp.z_min_m == pytest.approx(float(row["grasp_z_min_m"])), name
         assert obj.grasp.z_max_m == pytest.approx(float(row["grasp_z_max_m"])), name
-        assert obj.grasp.tcp_in_object_m[2] == pytest.approx((obj.grasp.z_min_m + obj.grasp.z_max_m) / 2), name
+        centre = (obj.grasp.z_min_m + obj.grasp.z_max_m) / 2
+        assert obj.grasp.tcp_in_object_m[2] == pytest.approx(CHANGED_TCP_HEIGHTS.get(name, centre)), name
 
 
 def test_sizes_are_within_2_5_mm_of_the_measured_dimensions(catalog, reference_rows):
