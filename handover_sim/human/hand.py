@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import mujoco
 import numpy as np
@@ -145,9 +145,31 @@ def add_human_hand(
     return frame.attach_body(spec.body("base"), prefix, "")
 
 
-@dataclass(frozen=True, kw_only=True)
-class HandContact:
-    """One contact between a hand geom and the object."""
+#: Hand parts in the order of `ContactArrays.part` codes.
+PART_NAMES: tuple[str, ...] = ("palm", "thumb", "finger")
+
+
+class ContactArrays(NamedTuple):
+    """The hand–object contacts of one step, one row per contact (world frame)."""
+
+    #: Hand part code, index into PART_NAMES.
+    part: np.ndarray
+    geom: np.ndarray
+    pos_m: np.ndarray
+    #: Unit normal from the hand into the object.
+    normal: np.ndarray
+    normal_force_n: np.ndarray
+    #: Contact force of the hand on the object (N).
+    force_n: np.ndarray
+    friction: np.ndarray
+
+
+_NO_CONTACTS = ContactArrays(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0),
+                             np.zeros((0, 3)), np.zeros(0))
+
+
+class HandContact(NamedTuple):
+    """One contact between a hand geom and the object (a tuple: built at 1 kHz)."""
 
     part: Part
     #: The hand geom's id.
@@ -221,6 +243,12 @@ class HumanHand:
         self._middle_geom = model.geom(prefix + "middle_pad").id
         hand_bodies = {i for i in range(model.nbody) if _is_descendant(model, i, base)}
         self.hand_geoms = {g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies}
+        self._mask_cache: dict[frozenset, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._contacts_key = None
+        self._arrays = _NO_CONTACTS
+        self._part_code = np.full(model.ngeom, -1, dtype=int)
+        for geom, name in self.geom_part.items():
+            self._part_code[geom] = PART_NAMES.index(name)
         # Grasp centre at q = 0 (the rest pose): slide ctrl = target − rest.
         probe = mujoco.MjData(model)
         mujoco.mj_kinematics(model, probe)
@@ -278,68 +306,111 @@ class HumanHand:
         bodies = {i for i in range(self.model.nbody) if _is_descendant(self.model, i, root)}
         return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in bodies}
 
+    def _masks(self, object_geoms: set[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms."""
+        key = frozenset(object_geoms)
+        cached = self._mask_cache.get(key)
+        if cached is None:
+            n = self.model.ngeom
+            part = np.zeros(n, bool)
+            part[list(self.geom_part)] = True
+            hand = np.zeros(n, bool)
+            hand[list(self.hand_geoms)] = True
+            obj = np.zeros(n, bool)
+            obj[list(object_geoms)] = True
+            cached = self._mask_cache[key] = (part, hand, obj)
+        return cached
+
+    def contact_arrays(self, object_geoms: set[int]) -> "ContactArrays":
+        """The hand–object contacts of this physics step as arrays (computed once per
+        step: the human's touch and the firm-grasp label both ask), found with array
+        masks rather than a Python loop over every contact."""
+        masks = self._masks(object_geoms)
+        key = (self.data.time, id(masks))
+        if self._contacts_key == key:
+            return self._arrays
+        data = self.data
+        ncon = data.ncon
+        arrays = _NO_CONTACTS
+        if ncon:
+            part, _, obj = masks
+            geoms = data.contact.geom[:ncon]
+            g1, g2 = geoms[:, 0], geoms[:, 1]
+            forward = part[g1] & obj[g2]
+            index = np.flatnonzero(forward | (part[g2] & obj[g1]))
+            if index.size:
+                # Force of geom1 on geom2 in the contact frame (normal from geom1 to
+                # geom2 first): efc_force rows for elliptic cones, mj_contactForce else.
+                local = self._local_forces(index)
+                frames = data.contact.frame[index].reshape(-1, 3, 3)
+                sign = np.where(forward[index], 1.0, -1.0)
+                hand_geom = np.where(forward[index], g1[index], g2[index])
+                arrays = ContactArrays(
+                    part=self._part_code[hand_geom], geom=hand_geom, pos_m=data.contact.pos[index].copy(),
+                    normal=sign[:, None] * frames[:, 0], normal_force_n=local[:, 0].copy(),
+                    force_n=sign[:, None] * np.einsum("kji,kj->ki", frames, local),
+                    friction=data.contact.friction[index, 0].copy(),
+                )
+        self._contacts_key, self._arrays = key, arrays
+        return arrays
+
     def contacts(self, object_geoms: set[int]) -> list[HandContact]:
         """Contacts of the hand's collision geoms with the object, forces on the object."""
-        out = []
+        a = self.contact_arrays(object_geoms)
+        return [
+            HandContact(part=PART_NAMES[a.part[k]], geom=int(a.geom[k]), pos_m=a.pos_m[k], normal=a.normal[k],
+                        normal_force_n=float(a.normal_force_n[k]), force_n=a.force_n[k], friction=float(a.friction[k]))
+            for k in range(a.geom.size)
+        ]
+
+    def _local_forces(self, index: np.ndarray) -> np.ndarray:
+        """Contact-frame forces (normal, tangent, tangent) of the given contacts."""
+        data, model = self.data, self.model
+        local = np.zeros((index.size, 3))
+        if model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+            address = data.contact.efc_address[index]
+            dims = data.contact.dim[index]
+            local[:, 0] = data.efc_force[address]
+            rich = dims >= 3
+            local[rich, 1] = data.efc_force[address[rich] + 1]
+            local[rich, 2] = data.efc_force[address[rich] + 2]
+            local[address < 0] = 0.0
+            return local
         f6 = np.zeros(6)
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in self.geom_part and g2 in object_geoms:
-                geom, sign = g1, 1.0
-            elif g2 in self.geom_part and g1 in object_geoms:
-                geom, sign = g2, -1.0
-            else:
-                continue
-            mujoco.mj_contactForce(self.model, self.data, i, f6)
-            frame = c.frame.reshape(3, 3)
-            # mj_contactForce: force of geom1 on geom2 in the contact frame, whose first
-            # axis is the normal pointing from geom1 to geom2.
-            force_on_g2 = frame.T @ f6[:3]
-            out.append(
-                HandContact(
-                    part=self.geom_part[geom],
-                    geom=geom,
-                    pos_m=c.pos.copy(),
-                    normal=sign * frame[0].copy(),
-                    normal_force_n=float(f6[0]),
-                    force_n=sign * force_on_g2,
-                    friction=float(c.friction[0]),
-                )
-            )
-        return out
+        for k, i in enumerate(index):
+            mujoco.mj_contactForce(model, data, int(i), f6)
+            local[k] = f6[:3]
+        return local
 
     def touching_other(self, object_geoms: set[int]) -> bool:
-        for i in range(self.data.ncon):
-            c = self.data.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if (g1 in self.hand_geoms and g2 not in object_geoms and g2 not in self.hand_geoms) or (
-                g2 in self.hand_geoms and g1 not in object_geoms and g1 not in self.hand_geoms
-            ):
-                return True
-        return False
+        ncon = self.data.ncon
+        if not ncon:
+            return False
+        _, hand, obj = self._masks(object_geoms)
+        geoms = self.data.contact.geom[:ncon]
+        g1, g2 = geoms[:, 0], geoms[:, 1]
+        other1, other2 = ~(obj[g1] | hand[g1]), ~(obj[g2] | hand[g2])
+        return bool(np.any((hand[g1] & other2) | (hand[g2] & other1)))
 
     def sense(self, object_body: int | str, t_s: float, *, object_geoms: set[int] | None = None) -> HumanSense:
         """The human's touch at time ``t_s`` (pass ``object_geoms`` to skip the lookup)."""
         geoms = object_geoms if object_geoms is not None else self.object_geoms(object_body)
-        sums = {"palm": 0.0, "thumb": 0.0, "finger": 0.0}
-        pads = {self._index_geom: 0.0, self._middle_geom: 0.0}
-        total = np.zeros(3)
-        for c in self.contacts(geoms):
-            sums[c.part] += c.normal_force_n
-            if c.geom in pads:
-                pads[c.geom] += c.normal_force_n
-            total -= c.force_n
+        a = self.contact_arrays(geoms)
+        normal = a.normal_force_n
+        sums = np.bincount(a.part, weights=normal, minlength=3) if normal.size else np.zeros(3)
+        index_n = float(normal[a.geom == self._index_geom].sum())
+        middle_n = float(normal[a.geom == self._middle_geom].sum())
+        total = -a.force_n.sum(axis=0)
         body = self.model.body(object_body).id if isinstance(object_body, str) else int(object_body)
         return HumanSense(
             t_s=float(t_s),
             grasp_pos_m=self.grasp_position(),
             hand_xmat=self.hand_xmat(),
-            palm_n=sums["palm"],
-            thumb_n=sums["thumb"],
-            finger_n=sums["finger"],
-            index_n=pads[self._index_geom],
-            middle_n=pads[self._middle_geom],
+            palm_n=float(sums[0]),
+            thumb_n=float(sums[1]),
+            finger_n=float(sums[2]),
+            index_n=index_n,
+            middle_n=middle_n,
             force_on_hand_n=total,
             object_pos_m=self.data.xpos[body].copy(),
             object_xmat=self.data.xmat[body].reshape(3, 3).copy(),

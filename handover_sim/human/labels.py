@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from handover_sim.human.hand import HumanHand
+from handover_sim.human.hand import PART_NAMES, HumanHand
 
 GRAVITY_M_PER_S2 = 9.81
 #: Largest angle between the thumb's push and the reversed fingers' push (deg).
@@ -68,13 +68,15 @@ def _object_id(model: mujoco.MjModel, obj: int | str) -> int:
 
 
 def _pushes(model: mujoco.MjModel, data: mujoco.MjData, body: int, hand: HumanHand, geoms: set[int]):
-    contacts = hand.contacts(geoms)
-    thumb = [c for c in contacts if c.part == "thumb" and c.normal_force_n > 0]
-    finger = [c for c in contacts if c.part == "finger" and c.normal_force_n > 0]
-    p_t = sum((c.normal_force_n * c.normal for c in thumb), np.zeros(3))
-    p_f = sum((c.normal_force_n * c.normal for c in finger), np.zeros(3))
-    mu = min((c.friction for c in thumb + finger), default=math.inf)
-    counts = (len(thumb), len(finger), sum(1 for c in contacts if c.part == "palm"))
+    a = hand.contact_arrays(geoms)
+    pressing = a.normal_force_n > 0
+    thumb = pressing & (a.part == PART_NAMES.index("thumb"))
+    finger = pressing & (a.part == PART_NAMES.index("finger"))
+    weighted = a.normal_force_n[:, None] * a.normal
+    p_t, p_f = weighted[thumb].sum(axis=0), weighted[finger].sum(axis=0)
+    both = thumb | finger
+    mu = float(a.friction[both].min()) if both.any() else math.inf
+    counts = (int(thumb.sum()), int(finger.sum()), int((a.part == PART_NAMES.index("palm")).sum()))
     return p_t, p_f, mu, counts
 
 
