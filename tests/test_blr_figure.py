@@ -42,3 +42,25 @@ def test_figure_is_written(tmp_path):
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 500 and image.shape[1] > 800
     assert image[..., :3].std() > 0.05  # not blank
+
+
+def test_simulated_panels_show_unilateral_touch_and_bilateral_grasp():
+    from handover_sim.blr_figure import simulated_panels
+    from handover_sim.contact_model import BayesianContactModel
+
+    panels = simulated_panels()
+
+    def fit(u, f):
+        model = BayesianContactModel(window=len(u))
+        for ui, fi in zip(u, f):
+            model.add(ui, fi)
+        return model.mean
+
+    for key, (u, f) in panels.items():
+        assert len(u) == 200, key  # a full window
+    grasp_up, grasp_down = fit(*panels["active", "firm grasp"])
+    assert grasp_up < -5.0 and grasp_down < -5.0  # resists upward (f < 0) and downward (f > 0) motion
+    touch_up, touch_down = fit(*panels["active", "light touch"])
+    assert touch_down < -5.0 and touch_up > 0.0  # pushes back when lowered, never pulls down
+    u, _ = panels["passive", "light touch"]
+    assert (u < -0.01).sum() > 50  # the passive window holds the lowering move
