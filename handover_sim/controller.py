@@ -119,17 +119,24 @@ class Gripper:
     """Franka Hand commands: close at constant speed until the 70 N force limit
     holds the object, open at constant speed.
 
-    The servo target (half-opening per finger) moves at `speed_mps`; on opening it
-    first jumps to the current finger position, so the squeeze stops at once, as the
-    real hand's release does.
+    The servo target (half-opening per finger) moves at `speed_mps`. A release takes
+    effect `release_latency_s` after it is commanded: the Franka Hand is driven through
+    its own non-real-time command interface, whose move/grasp commands users measure
+    at hundreds of ms to ~1 s before and during execution (libfranka issues 177 and
+    226); 0.3 s is our estimate of the delay until the fingers start to open. Then the
+    squeeze stops at once (the target jumps to the fingers' position) and the fingers
+    open to 0.08 m.
     """
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05) -> None:
+    def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05,
+                 release_latency_s: float = 0.3) -> None:
         self.index = index
         self.dt = float(model.opt.timestep)
         self.speed = speed_mps
+        self.release_latency_s = release_latency_s
         self.command = FINGER_OPEN_M
         self.goal = FINGER_OPEN_M
+        self._open_in: int | None = None
 
     def set_opening(self, data: mujoco.MjData, opening_m: float) -> None:
         """Place fingers and servo at an opening (m) instantly, e.g. at scene setup."""
@@ -149,8 +156,14 @@ class Gripper:
         self.command = max(width_m / 2.0 - 0.005, 0.0)
         self.goal = 0.0
 
-    def open(self, data: mujoco.MjData) -> None:
-        """Release: stop squeezing now, then open to 0.08 m."""
+    def open(self, data: mujoco.MjData, *, immediately: bool = False) -> None:
+        """Release: after the command latency (or now), stop squeezing and open."""
+        self._open_in = 0 if immediately else round(self.release_latency_s / self.dt)
+        if self._open_in == 0:
+            self._start_opening(data)
+
+    def _start_opening(self, data: mujoco.MjData) -> None:
+        self._open_in = None
         self.command = float(data.qpos[self.index.finger_qpos].mean())
         self.goal = FINGER_OPEN_M
 
@@ -158,7 +171,16 @@ class Gripper:
     def is_open(self) -> bool:
         return self.goal == FINGER_OPEN_M
 
+    @property
+    def release_pending(self) -> bool:
+        """A release was commanded and the fingers have not started to open yet."""
+        return self._open_in is not None
+
     def apply(self, data: mujoco.MjData) -> None:
+        if self._open_in is not None:
+            self._open_in -= 1
+            if self._open_in <= 0:
+                self._start_opening(data)
         step = self.speed * self.dt
         self.command += min(max(self.goal - self.command, -step), step)
         data.ctrl[self.index.gripper_actuator] = self.command

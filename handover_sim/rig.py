@@ -55,6 +55,10 @@ class RobotRig:
         self._observing = False
         #: Latest F/T force on the gripper, world frame (N).
         self.ft_force_world = np.zeros(3)
+        self._finger_mask = np.zeros(model.ngeom, bool)
+        self._finger_mask[list(self.index.gripper_geoms)] = True
+        self._touch_key: int | None = None
+        self._touch_mask = self._finger_mask
 
     # --- setup -----------------------------------------------------------------------
     def set_posture(self, arm_qpos: np.ndarray) -> None:
@@ -126,6 +130,20 @@ class RobotRig:
         """One step with no human or policy in between."""
         self.begin_step()
         self.end_step()
+
+    def touches(self, geoms: set[int]) -> bool:
+        """Whether a finger (pad or finger body) is in contact with any of `geoms`."""
+        ncon = self.data.ncon
+        if not ncon:
+            return False
+        if self._touch_key != id(geoms):
+            mask = np.zeros(self.model.ngeom, bool)
+            mask[list(geoms)] = True
+            self._touch_key, self._touch_mask = id(geoms), mask
+        pairs = self.data.contact.geom[:ncon]
+        mask = self._touch_mask
+        return bool(np.any((self._finger_mask[pairs[:, 0]] & mask[pairs[:, 1]])
+                           | (self._finger_mask[pairs[:, 1]] & mask[pairs[:, 0]])))
 
     # --- what the policy sees --------------------------------------------------------
     @property

@@ -75,7 +75,11 @@ class TrialResult:
     dropped: bool | None = None
     intervention: bool = False
     first_contact_time_s: float = math.nan
+    #: When the policy decided to release (s).
     release_time_s: float = math.nan
+    #: When the fingers left the object, after the gripper's command latency (s).
+    gripper_open_time_s: float = math.nan
+    #: First contact → release decision (s).
     handover_time_s: float = math.nan
     end_time_s: float = math.nan
     behaviours: list[str] = field(default_factory=list)
@@ -135,6 +139,8 @@ class Trial:
         self.action = None
         self.sense = None
         self.release_time_s: float | None = None
+        #: When the fingers left the object after the release command (s).
+        self.open_time_s: float | None = None
         self.first_contact_time_s: float | None = None
         centre = np.asarray(self.settings.start_pose.center_m)
         half = np.asarray(self.settings.workspace_half_extent_m)
@@ -237,20 +243,23 @@ class Trial:
                 self.first_contact_time_s = t
                 if recorder:
                     recorder.event(self, "first_contact")
-            if self.release_time_s is None:
+            if self.open_time_s is None:
                 if touching:
                     self.labeler.update(data)
-                if steps % CHECK_EVERY == 0 and self._object_lost():
+                if self.release_time_s is None and steps % CHECK_EVERY == 0 and self._object_lost():
                     result.reason = "object knocked out of the gripper before any release"
                     break
+                if self.release_time_s is not None and not rig.gripper.release_pending \
+                        and not rig.touches(self.object_geoms):
+                    self._let_go(result, t, recorder)
             else:
                 self.drop.update(data, t)
             if recorder:
                 recorder.step(self)
             if steps % CHECK_EVERY == 0:
                 self._check("the trial")
-            if self.release_time_s is not None and (self.drop.dropped
-                                                   or t - self.release_time_s >= settings.settle_after_release_s):
+            if self.open_time_s is not None and (self.drop.dropped
+                                                or t - self.open_time_s >= settings.settle_after_release_s):
                 break
             if self.release_time_s is None and agent.intervention:
                 result.intervention = True
@@ -266,6 +275,8 @@ class Trial:
         if self.release_time_s is None:
             result.outcome = "no_release"
             return
+        if self.open_time_s is None:  # the cap came while the fingers were still opening
+            self._let_go(result, t, None)
         result.dropped = bool(self.drop.dropped)
         if result.dropped:
             result.reason = self.drop.reason
@@ -274,22 +285,32 @@ class Trial:
             result.reason = "released without a firm grasp"
 
     def _release(self, result: TrialResult, t: float, recorder: Recorder | None) -> None:
+        """The policy decided to let go: command the gripper (it opens after its latency)."""
         self.release_time_s = t
-        if self.first_contact_time_s is not None:
-            firm, details = self.labeler.label()
-        else:
-            firm, details = False, None
-        result.released, result.firm = True, bool(firm)
-        if details is not None:
-            result.squeeze_at_release_n = float(details.squeeze_n)
-            result.capacity_at_release_n = float(details.capacity_n)
+        result.released = True
         result.release_time_s = t
         if self.first_contact_time_s is not None:
             result.handover_time_s = t - self.first_contact_time_s
         self.rig.gripper.open(self.data)
-        self.drop.start(self.data, t)
         if recorder:
             recorder.event(self, "release")
+
+    def _let_go(self, result: TrialResult, t: float, recorder: Recorder | None) -> None:
+        """The fingers have left the object: the moment of release the paper's raters
+        judged. The firm label is taken now (contacts over the last 20 ms) and the
+        drop watch starts."""
+        self.open_time_s = t
+        result.gripper_open_time_s = t
+        if self.first_contact_time_s is not None:
+            firm, details = self.labeler.label()
+            result.squeeze_at_release_n = float(details.squeeze_n)
+            result.capacity_at_release_n = float(details.capacity_n)
+        else:
+            firm = False
+        result.firm = bool(firm)
+        self.drop.start(self.data, t)
+        if recorder:
+            recorder.event(self, "fingers_open")
 
 
 def run_trial(spec: TrialSpec, *, recorder: Recorder | None = None) -> TrialResult:

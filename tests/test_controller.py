@@ -41,7 +41,7 @@ def test_opening_releases_the_object_and_it_falls():
     rig = payload_rig(0.5, sensing=SensingConfig().noise_free())
     body = rig.model.body("object").id
     z0 = rig.data.xpos[body, 2]
-    rig.gripper.open(rig.data)
+    rig.gripper.open(rig.data, immediately=True)
     for _ in range(300):
         rig.step()
     assert sum(_pad_normal_forces(rig)) == 0.0
@@ -61,3 +61,19 @@ def test_orientation_held_while_probing_vertically():
             worst = max(worst, float(np.degrees(np.arccos(np.clip(cos, -1, 1)))))
     assert worst < 0.5
     assert np.linalg.norm(rig.state.position - start) < 1e-3
+
+
+def test_release_takes_effect_after_the_gripper_latency():
+    rig = payload_rig(0.5, sensing=SensingConfig().noise_free())
+    body = rig.model.body("object").id
+    z0 = rig.data.xpos[body, 2]
+    rig.gripper.open(rig.data)
+    latency_steps = round(rig.gripper.release_latency_s / rig.dt)
+    for _ in range(latency_steps - 5):
+        rig.step()
+    assert rig.gripper.release_pending
+    assert min(_pad_normal_forces(rig)) == pytest.approx(70.0, rel=0.03)  # still squeezing
+    assert abs(rig.data.xpos[body, 2] - z0) < 1e-3
+    for _ in range(300):
+        rig.step()
+    assert not rig.gripper.release_pending and sum(_pad_normal_forces(rig)) == 0.0
