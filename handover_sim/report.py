@@ -52,8 +52,8 @@ def summarise(table: pd.DataFrame) -> dict[str, Any]:
         ok = valid[valid["method"] == method]
         per_participant = ok.groupby("participant")["outcome"].apply(lambda s: float((s == "success").mean()))
         lo, hi = t_interval(per_participant.to_numpy())
-        released = ok[ok["release_time_s"].notna() & ok["first_contact_time_s"].notna()]
-        times = released["handover_time_s"].to_numpy(dtype=float)
+        # Handover time: first human contact → release decision, for releases after a contact.
+        times = ok["handover_time_s"].dropna().to_numpy(dtype=float)
         methods[method] = {
             "n": int(len(ok)),
             "success_rate": float((ok["outcome"] == "success").mean()) if len(ok) else math.nan,
