@@ -121,15 +121,15 @@ class Gripper:
 
     The servo target (half-opening per finger) moves at `speed_mps`. A release takes
     effect `release_latency_s` after it is commanded: the Franka Hand is driven through
-    its own non-real-time command interface, whose move/grasp commands users measure
-    at hundreds of ms to ~1 s before and during execution (libfranka issues 177 and
-    226); 0.3 s is our estimate of the delay until the fingers start to open. Then the
-    squeeze stops at once (the target jumps to the fingers' position) and the fingers
-    open to 0.08 m.
+    its own non-real-time command interface, and users measure 0.5–1 s from a move or
+    grasp command to the start of the motion (libfranka issues 177 and 226, franky
+    issue 76: `move_async` blocks ~0.5 s, gello issue 54: 0.5–1 s); 0.5 s, the low end,
+    is our estimate. Then the squeeze stops at once (the target jumps to the fingers'
+    position) and the fingers open to 0.08 m.
     """
 
     def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05,
-                 release_latency_s: float = 0.3) -> None:
+                 release_latency_s: float = 0.5) -> None:
         self.index = index
         self.dt = float(model.opt.timestep)
         self.speed = speed_mps
