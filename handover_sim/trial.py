@@ -285,8 +285,10 @@ class Trial:
             result.reason = "released without a firm grasp"
 
     def _release(self, result: TrialResult, t: float, recorder: Recorder | None) -> None:
-        """The policy decided to let go: command the gripper (it opens after its latency)."""
+        """The policy decided to let go: the arm stops where it is and the gripper is
+        commanded (it opens after its latency)."""
         self.release_time_s = t
+        self.rig.controller.set_target(self.rig.state.position.copy())
         result.released = True
         result.release_time_s = t
         if self.first_contact_time_s is not None:
