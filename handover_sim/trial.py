@@ -227,15 +227,12 @@ class Trial:
             peak = max(peak, math.sqrt(fz * fz + lateral * lateral))
             peak_up, peak_down = max(peak_up, fz), max(peak_down, -fz)
             peak_lateral = max(peak_lateral, lateral)
-            released_now = False
             if self.release_time_s is None:
                 action = self.action = self.policy.step(obs)
                 np.clip(action.reference_m, self._workspace_lo, self._workspace_hi, out=self._target)
                 rig.controller.set_target(self._target)
-                released_now = bool(action.release)
-            if released_now:
-                # The label is what the contacts were when the robot decided to let go.
-                self._release(result, t, recorder)
+                if action.release:
+                    self._release(result, t, recorder)
             rig.end_step()
             sense = self.sense = hand.sense(self.object_id, t, object_geoms=self.object_geoms)
             touching = sense.palm_n + sense.thumb_n + sense.finger_n > CONTACT_FORCE_N
@@ -244,7 +241,9 @@ class Trial:
                 if recorder:
                     recorder.event(self, "first_contact")
             if self.open_time_s is None:
-                if touching:
+                if self.first_contact_time_s is not None:
+                    # Every step from the first touch, so the label at the fingers'
+                    # opening averages the last 20 ms, touching or not.
                     self.labeler.update(data)
                 if self.release_time_s is None and steps % CHECK_EVERY == 0 and self._object_lost():
                     result.reason = "object knocked out of the gripper before any release"
