@@ -31,8 +31,11 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.report import markdown, write_report
     from handover_sim.runner import run_protocol
 
-    run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
-                 limit=args.limit)
+    table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
+                         limit=args.limit)
+    if not len(table):
+        print(f"no trials run into {args.out}")
+        return 0
     summary = write_report(args.out)
     if not args.no_report:
         print(markdown(summary, title=f"{args.experiment}: {args.out}"), end="")

@@ -9,7 +9,7 @@ import json
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
-        help="summarise a run folder: success rates with 95 % CIs, outcomes, times, breakdowns",
+        help="summarise a run folder: success rates with 95 %% CIs, outcomes, times, breakdowns",
         description="Build report.md, report.json and success_rates.png in RUN_DIR from its trials.parquet "
                     "and print the Markdown table (or the JSON with --json).",
     )
