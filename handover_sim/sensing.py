@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import mujoco
 import numpy as np
@@ -60,8 +60,6 @@ class SensingConfig:
 
     def noise_free(self) -> "SensingConfig":
         """The same sensing without any noise, bias or drift (for checks)."""
-        from dataclasses import replace
-
         return replace(
             self,
             force_noise_xy_n=0.0,

@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from handover_sim.cli import main
-from handover_sim.report import summarise, t_interval, write_report
+from handover_sim.report import summarise, t_interval
 from handover_sim.results import RunFolder
 
 

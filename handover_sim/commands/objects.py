@@ -6,7 +6,6 @@ import argparse
 import json
 import sys
 
-from handover_sim.errors import ConfigError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

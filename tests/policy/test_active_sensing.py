@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from handover_sim.observation import Observation
 from handover_sim.policy import ActiveSensing, ActiveSensingConfig, load_policy
