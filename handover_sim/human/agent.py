@@ -6,7 +6,8 @@ arm's impedance target and the pad forces. It never applies a force itself: ever
 the robot feels comes from MuJoCo contacts of the hand driven toward that target.
 
 A trial is a sequence of primitives drawn at ``reset`` from the participant's profile:
-``reach`` toward the announced object location with an aim error, then 0–3
+``reach`` toward the announced object location with an aim error (the pads pre-shaped
+to the object's width when a grasp comes next), then 0–3
 explorations (``touch_from_below`` / ``lateral_push``, chosen with the person's
 probabilities), then ``firm_grasp``; in the grasp the person alternates ``hold`` and,
 with probability ``p_pull`` after each still period, ``upward_pull``. Past the
@@ -56,6 +57,8 @@ class ObjectFacts:
     region_half_m: tuple[float, float, float]
     #: The receiver's height band [lo, hi] (m).
     human_z_m: tuple[float, float]
+    #: Half of the object's bounding box (object frame, m): what the open hand must clear.
+    half_size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_spec(cls, spec: Any) -> "ObjectFacts":
@@ -70,6 +73,7 @@ class ObjectFacts:
             region_centre_m=tuple(float(v) for v in centre),
             region_half_m=tuple(float(v) for v in half),
             human_z_m=(float(spec.human_grasp.z_min_m), float(spec.human_grasp.z_max_m)),
+            half_size_m=tuple(0.5 * float(v) for v in spec.size_m),
         )
 
 
@@ -86,6 +90,9 @@ class TrialDraw:
     grip_speed_m_per_s: float
     squeeze_time_s: float
     grasp_dwell_s: float
+    aperture_margin_m: float
+    reaction_s: float
+    hold_damping_ratio: float
     pull_load_ratio: float
     pull_lift_m: float
     patience_s: float
@@ -96,6 +103,8 @@ class TrialDraw:
 
 # Finger pads extend ±0.0195 m in z around the grasp centre (assets/human_hand.xml).
 _PAD_HALF_HEIGHT_M = 0.0195
+# Pad travel from open to the grasp centre; inner faces at ±(0.085 − q) (assets/human_hand.xml).
+_PAD_TRAVEL_M = 0.085
 # A waypoint is reached when the target is within this distance / angle.
 _REACHED_M = 1e-4
 _REACHED_RAD = 1e-3
@@ -159,6 +168,9 @@ class HumanAgent:
             grip_speed_m_per_s=p.firm_grasp.grip_speed_m_per_s.draw(rng),
             squeeze_time_s=p.firm_grasp.squeeze_time_s.draw(rng),
             grasp_dwell_s=p.firm_grasp.dwell_s.draw(rng),
+            aperture_margin_m=p.firm_grasp.aperture_margin_m.draw(rng),
+            reaction_s=p.firm_grasp.reaction_s.draw(rng),
+            hold_damping_ratio=p.firm_grasp.hold_damping_ratio.draw(rng),
             pull_load_ratio=p.upward_pull.load_ratio.draw(rng),
             pull_lift_m=p.upward_pull.lift_m.draw(rng),
             patience_s=p.give_up.patience_s.draw(rng),
@@ -181,6 +193,7 @@ class HumanAgent:
         self.pads = np.full(3, -self.c.open_force_n)
         self.grip_n = 0.0
         self.gripping = False
+        self.wide_open = False
         self.aim_pos = np.asarray(object_pos_m, float) + error
         self.aim_xmat = np.eye(3) if object_xmat is None else np.asarray(object_xmat, float).reshape(3, 3).copy()
         self.felt_pos: np.ndarray | None = None
@@ -378,7 +391,31 @@ class HumanAgent:
             self._touched(t, sense)
         self._update_grip(sense, dt)
         getattr(self, f"_step_{self.name}")(t, dt, sense)
-        return HandCommand(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(), pad_force_n=self.pads.copy())
+        if self._preshaping():
+            # Pads that bumped into the robot's fingers open fully for the rest of the trial.
+            self.wide_open = self.wide_open or sense.touching_other
+            self.pads[:] = -self.c.open_force_n if self.wide_open else self._preshape_forces(sense)
+        damping = self.draw.hold_damping_ratio / self.profile.arm.damping_ratio if self.gripping else 1.0
+        return HandCommand(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(),
+                           pad_force_n=self.pads.copy(), damping_scale=damping)
+
+    def _preshaping(self) -> bool:
+        """The hand is on its way to a firm grasp (or touched and not yet closing)."""
+        upcoming = self.name == "reach" and self.plan and self.plan[0] == "firm_grasp"
+        return (upcoming or self.name == "firm_grasp") and not self.gripping and self.phase in (
+            "transport", "approach", "paused", "react", "centre")
+
+    def _preshape_forces(self, sense: HumanSense) -> np.ndarray:
+        """Pad forces that hold each pad ``aperture_margin_m`` outside the object's side
+        along the hand's y axis with a bounded position loop. The side is the wider of
+        the receiver's region and the whole object: the 7 cm pads reach past a handle to
+        the body behind it."""
+        c = self.c
+        whole = float((np.abs(self.aim_xmat) @ np.asarray(self.obj.half_size_m))[1])
+        half_width = max(float(self._half_extents()[1]), whole)
+        wanted = float(np.clip(_PAD_TRAVEL_M - half_width - self.draw.aperture_margin_m, 0.0, _PAD_TRAVEL_M))
+        error = wanted - np.asarray(sense.pad_closure_m, float)
+        return np.clip(c.preshape_gain_n_per_m * error, -c.preshape_force_n, c.preshape_force_n)
 
     def _touched(self, t: float, sense: HumanSense) -> None:
         """A touch while moving toward the object (the object moves too: the robot
@@ -414,9 +451,24 @@ class HumanAgent:
         into = np.array([-1.0, 0.0, 0.0])
         if self.name == "firm_grasp":
             self.goal = self._adjusted_grasp(sense)
-            self._press(t, sense, into, self.c.palm_touch_force_n, "centre")
+            self._press(t, sense, into, self.c.palm_touch_force_n, "react")
         else:
             self._press(t, sense, into, self.push_n, "press")
+
+    def _slide_to_goal(self, dt: float) -> bool:
+        """Move the press base over the face (not into it) toward the grasp goal at the
+        approach speed; True once there."""
+        delta = self.goal - self.press_base
+        delta[0] = 0.0
+        dist, step = float(np.linalg.norm(delta)), self.draw.approach_speed_m_per_s * dt
+        self.press_base = self.press_base + (delta if dist <= step else delta * (step / dist))
+        return dist <= step
+
+    def _begin_close(self, t: float) -> None:
+        self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
+        # Equal free closing speed of all pads: v = F / damping.
+        self.pads[:] = self.close_n
+        self.phase, self.t_phase = "close", t
 
     def _press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: str) -> None:
         """Press along ``direction`` from where the hand touched with ``force_n``."""
@@ -533,31 +585,40 @@ class HumanAgent:
         self._go(self._waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
 
     def _step_firm_grasp(self, t: float, dt: float, sense: HumanSense) -> None:
+        """transport/approach (pads pre-shaped) → touch → react (light palm touch for the
+        reaction time) → [centre: slide into the band if the touch was far outside it] →
+        close (pads at grip speed, centring) → squeeze (grip ramps to the load-coupled
+        force; the arm co-contracts to its hold damping) → dwell → hold / upward pull."""
         thr = self.c.contact_threshold_n
         if self.phase in ("transport", "approach", "paused"):
             self._approach(t, dt, sense)
             return
+        if self.phase == "react":
+            # The object is in the hand: after the reaction time the fingers close, the
+            # hand centring sideways on the object while they do; a grasp height farther
+            # than ``close_in_place_m`` from the touch is reached first by sliding.
+            if t - self.t_phase >= self.draw.reaction_s:
+                if abs(float(self.goal[2] - self.press_base[2])) <= self.c.close_in_place_m:
+                    self._begin_close(t)
+                else:
+                    self.phase, self.t_phase = "centre", t
+            self._regulate_press(sense.palm_n, dt)
+            return
         if self.phase == "centre":
-            # Still for a moment after the touch, then slide lightly over the face to the
-            # grasp point chosen at the touch (the person does not chase a yielding object).
-            if t - self.t_phase >= self.c.touch_pause_s:
-                delta = self.goal - self.press_base
-                delta[0] = 0.0
-                dist, step = float(np.linalg.norm(delta)), self.draw.approach_speed_m_per_s * dt
-                self.press_base = self.press_base + (delta if dist <= step else delta * (step / dist))
-                if dist <= step:
-                    self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
-                    # Equal free closing speed of all pads: v = F / damping.
-                    self.pads[:] = self.close_n
-                    self.phase, self.t_phase = "close", t
+            # Still for a moment, then slide lightly over the face to the grasp point
+            # chosen at the touch (the person does not chase a yielding object), then close.
+            if t - self.t_phase >= self.c.touch_pause_s and self._slide_to_goal(dt):
+                self._begin_close(t)
             self._regulate_press(sense.palm_n, dt)
             return
         if self.phase == "close":
+            self._slide_to_goal(dt)
             self._regulate_press(sense.palm_n, dt)
             if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
                 # The pads closed on something that is not the object (the robot's
                 # fingers above the receiver's part): open and grasp a step lower.
                 self.pads[:] = -self.c.open_force_n
+                self.wide_open = True
                 self.goal = self.press_base.copy()
                 self.goal[2] = max(self.goal[2] - 0.5 * self.c.grope_step_m, self.aim_pos[2] + self._band()[0])
                 self.phase, self.t_phase = "centre", t

@@ -92,6 +92,13 @@ class FirmGraspParams:
     squeeze_time_s: Range
     #: Still time after the grip is formed, before the next behaviour (s).
     dwell_s: Range
+    #: Pre-shaped gap between each pad and the object's side while reaching (m).
+    aperture_margin_m: Range
+    #: Delay from the first touch of the object to the fingers starting to close (s).
+    reaction_s: Range
+    #: Damping ratio of the arm while it holds the object in a grip (co-contraction),
+    #: replacing the relaxed ``arm.damping_ratio`` (dimensionless).
+    hold_damping_ratio: Range
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -202,6 +209,13 @@ class AgentConstants:
     slowdown_distance_m: float
     #: Largest target lift of an upward pull (m).
     pull_lift_max_m: float
+    #: Gain of the pads' pre-shaping position loop (N per m of aperture error).
+    preshape_gain_n_per_m: float
+    #: Largest pad force of the pre-shaping loop (N, either way).
+    preshape_force_n: float
+    #: A touch farther than this outside the grasp band (m) first slides the hand into
+    #: it; closer touches close at once, moving into the band while closing.
+    close_in_place_m: float
 
 
 @dataclass(frozen=True, kw_only=True)

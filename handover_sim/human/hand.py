@@ -208,6 +208,8 @@ class HumanSense:
     object_xmat: np.ndarray
     #: True when any hand geom touches something other than the object (robot, floor).
     touching_other: bool
+    #: Pad joint positions, thumb/index/middle (0 open … 0.085 m closed at the centre).
+    pad_closure_m: np.ndarray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -220,6 +222,8 @@ class HandCommand:
     target_rpy_rad: np.ndarray
     #: Closing forces of thumb, index, middle pads (N; negative opens).
     pad_force_n: np.ndarray
+    #: Multiplier of the arm's translational damping (co-contraction while holding).
+    damping_scale: float = 1.0
 
 
 class HumanHand:
@@ -261,6 +265,10 @@ class HumanHand:
         self._ctrl_hi = model.actuator_ctrlrange[self._arm_act, 1].copy()
         self._pad_lo = model.actuator_ctrlrange[self._pad_act, 0].copy()
         self._pad_hi = model.actuator_ctrlrange[self._pad_act, 1].copy()
+        # Position actuators: force = kp·ctrl − kp·q − kv·q̇, kv in biasprm[2] (negated).
+        self._slide_act = self._arm_act[:3]
+        self._slide_kv = -model.actuator_biasprm[self._slide_act, 2].copy()
+        self._damping_scale = 1.0
 
     # --------------------------------------------------------------------- commands
 
@@ -275,6 +283,9 @@ class HumanHand:
         ctrl = np.concatenate([np.asarray(command.target_pos_m) - self.rest_pos_m, command.target_rpy_rad])
         self.data.ctrl[self._arm_act] = np.clip(ctrl, self._ctrl_lo, self._ctrl_hi)
         self.data.ctrl[self._pad_act] = np.clip(command.pad_force_n, self._pad_lo, self._pad_hi)
+        if command.damping_scale != self._damping_scale:
+            self._damping_scale = float(command.damping_scale)
+            self.model.actuator_biasprm[self._slide_act, 2] = -self._slide_kv * self._damping_scale
 
     def reset(self, data: mujoco.MjData | None = None) -> None:
         """Put the arm at rest, pads open (qpos, qvel and ctrl)."""
@@ -415,6 +426,7 @@ class HumanHand:
             object_pos_m=self.data.xpos[body].copy(),
             object_xmat=self.data.xmat[body].reshape(3, 3).copy(),
             touching_other=self.touching_other(geoms),
+            pad_closure_m=self.pad_closure_m(),
         )
 
 

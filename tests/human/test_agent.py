@@ -21,7 +21,7 @@ def _no_touch(t: float, hand: np.ndarray) -> HumanSense:
     return HumanSense(
         t_s=t, grasp_pos_m=hand, hand_xmat=np.eye(3), palm_n=0.0, thumb_n=0.0, finger_n=0.0, index_n=0.0,
         middle_n=0.0, force_on_hand_n=np.zeros(3), object_pos_m=OBJECT_POS, object_xmat=np.eye(3),
-        touching_other=False,
+        touching_other=False, pad_closure_m=np.zeros(3),
     )
 
 
@@ -106,3 +106,44 @@ def test_object_facts_from_catalogue(objects):
     lo, hi = facts.human_z_m
     assert facts.mass_kg == objects["mug"].mass_kg
     assert lo <= facts.region_centre_m[2] <= hi
+
+
+def _preshaped_gap(agent: HumanAgent) -> float:
+    """Pad closure the agent pre-shapes to: each pad ``aperture_margin_m`` outside the
+    wider of the receiver's region and the whole object (along world y, palm forward)."""
+    half = max(float(agent._half_extents()[1]), float((np.abs(agent.aim_xmat) @ np.asarray(agent.obj.half_size_m))[1]))
+    return 0.085 - half - agent.draw.aperture_margin_m
+
+
+def test_pads_preshape_to_the_object_then_close_on_the_first_touch(person, participants_dir):
+    """Reaching for a firm grasp the pads hold the object's width plus the person's margin;
+    the first touch in the receiver's band starts the fingers closing after the reaction
+    time, without a slide over the face, and the grip forms within the closing time."""
+    p = ProbeTrial("potted_meat_can", person, participants_dir, behaviour="firm_grasp", seed=5)
+    agent = p.agent
+    assert p.run_until(("firm_grasp.approach",), timeout_s=10.0)
+    p.step(50)
+    np.testing.assert_allclose(p.trial.hand.pad_closure_m(), _preshaped_gap(agent), atol=2e-3)
+    assert p.run_until(("firm_grasp.react",), timeout_s=10.0)
+    touched = p.t
+    phases = []
+    while not agent.grasping and p.t < touched + 2.0:
+        p.step(1)
+        if not phases or phases[-1] != agent.phase_name:
+            phases.append(agent.phase_name)
+    assert agent.grasping, phases
+    assert "firm_grasp.centre" not in phases
+    d = agent.draw
+    travel_s = (d.aperture_margin_m + 0.01) / d.grip_speed_m_per_s  # margin + centring slack
+    assert p.t - touched <= d.reaction_s + travel_s + 0.05
+
+
+def test_arm_damping_rises_to_the_hold_ratio_while_gripping(person, library):
+    agent = _agent(person, library, 0, behaviour="firm_grasp")
+    hand = np.array([0.9, 0.0, 0.85])
+    assert agent.step(0.001, _no_touch(0.001, hand)).damping_scale == 1.0
+    agent.gripping = True
+    agent.close_n, agent.grip_n = 1.0, 1.0
+    expected = agent.draw.hold_damping_ratio / person.arm.damping_ratio
+    assert expected > 1.0
+    assert agent.step(0.002, _no_touch(0.002, hand)).damping_scale == pytest.approx(expected)

@@ -217,3 +217,18 @@ def test_attach_under_a_body_takes_the_scenes_options(recwarn):
     assert model.opt.timestep == 0.0005 and model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     assert not [w for w in recwarn if "Attach conflict" in str(w.message)]
     HumanHand(model, mujoco.MjData(model), prefix="p2_")
+
+
+def test_damping_scale_multiplies_the_arm_damping_only():
+    model = _scene()
+    data = mujoco.MjData(model)
+    hand = HumanHand(model, data)
+    ids = [model.actuator("human_" + n).id for n in ("x", "y", "z", "yaw", "pitch", "roll")]
+    before = model.actuator_biasprm[ids, 2].copy()
+    command = hand.rest_command()
+    hand.apply(HandCommand(target_pos_m=command.target_pos_m, target_rpy_rad=command.target_rpy_rad,
+                           pad_force_n=command.pad_force_n, damping_scale=2.5))
+    np.testing.assert_allclose(model.actuator_biasprm[ids[:3], 2], 2.5 * before[:3])
+    np.testing.assert_array_equal(model.actuator_biasprm[ids[3:], 2], before[3:])
+    hand.reset()
+    np.testing.assert_allclose(model.actuator_biasprm[ids, 2], before)
