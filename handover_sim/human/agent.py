@@ -434,6 +434,10 @@ class HumanAgent:
             self._palm_on_face(t, sense)
         elif sense.palm_n > thr and palm_up and from_above and self.name == "touch_from_below":
             self._press(t, sense, np.array([0.0, 0.0, 1.0]), self.preload_n, "press")
+        elif sense.palm_n > thr and palm_up and self.name == "firm_grasp" and self.phase == "transport":
+            # Leaving a touch from below to grasp: the object the robot lowers onto the
+            # upturned palm is where the person just felt it, so the hand goes on around.
+            return
         else:
             # A finger or the thumb bumped into the object: it lies on that pad's side,
             # so the next try aims a groping step that way (the hand's y axis).

@@ -147,3 +147,18 @@ def test_arm_damping_rises_to_the_hold_ratio_while_gripping(person, library):
     expected = agent.draw.hold_damping_ratio / person.arm.damping_ratio
     assert expected > 1.0
     assert agent.step(0.002, _no_touch(0.002, hand)).damping_scale == pytest.approx(expected)
+
+
+def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_grasp(person, library):
+    """Leaving a touch from below, the robot's reach may lower the object onto the palm:
+    the hand goes on around to grasp instead of pausing at every such touch."""
+    from dataclasses import replace
+
+    agent = _agent(person, library, 0, behaviour="firm_grasp")
+    hand = np.array([0.55, 0.0, 0.85])
+    agent.rpy = agent._palm_up()
+    agent._start("firm_grasp", 0.5)
+    assert agent.phase == "transport"
+    touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
+    agent.step(0.501, touch)
+    assert agent.phase == "transport"
