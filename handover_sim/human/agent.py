@@ -34,6 +34,7 @@ from handover_sim.human.hand import (
     FINGER_DAMPING_N_S_PER_M,
     PALM_FACE_OFFSET_M,
     PALM_HALF_HEIGHT_M,
+    PAD_TRAVEL_M,
     HandCommand,
     HumanSense,
 )
@@ -103,8 +104,6 @@ class TrialDraw:
 
 # Finger pads extend ±0.0195 m in z around the grasp centre (assets/human_hand.xml).
 _PAD_HALF_HEIGHT_M = 0.0195
-# Pad travel from open to the grasp centre; inner faces at ±(0.085 − q) (assets/human_hand.xml).
-_PAD_TRAVEL_M = 0.085
 # A waypoint is reached when the target is within this distance / angle.
 _REACHED_M = 1e-4
 _REACHED_RAD = 1e-3
@@ -413,7 +412,7 @@ class HumanAgent:
         c = self.c
         whole = float((np.abs(self.aim_xmat) @ np.asarray(self.obj.half_size_m))[1])
         half_width = max(float(self._half_extents()[1]), whole)
-        wanted = float(np.clip(_PAD_TRAVEL_M - half_width - self.draw.aperture_margin_m, 0.0, _PAD_TRAVEL_M))
+        wanted = float(np.clip(PAD_TRAVEL_M - half_width - self.draw.aperture_margin_m, 0.0, PAD_TRAVEL_M))
         error = wanted - np.asarray(sense.pad_closure_m, float)
         return np.clip(c.preshape_gain_n_per_m * error, -c.preshape_force_n, c.preshape_force_n)
 

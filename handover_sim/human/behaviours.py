@@ -271,8 +271,9 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def parse_section(cls: type[T], table: Any, *, file: str, entry: str | None, section: str) -> T:
-    """Build the dataclass ``cls`` whose fields are all ``Range`` from a TOML table."""
+def table_fields(cls: type, table: Any, *, file: str, entry: str | None, section: str) -> list[str]:
+    """The field names of dataclass ``cls``, once ``table`` is checked to be a TOML table
+    with no keys other than those (errors name the file, entry and ``section.key``)."""
     if not isinstance(table, dict):
         raise ConfigError(f"expected a table, got {table!r}", file=file, entry=entry, field=section)
     names = [f.name for f in fields(cls)]
@@ -281,6 +282,12 @@ def parse_section(cls: type[T], table: Any, *, file: str, entry: str | None, sec
         raise ConfigError(
             f"unknown key(s) {unknown}; allowed: {names}", file=file, entry=entry, field=f"{section}.{unknown[0]}"
         )
+    return names
+
+
+def parse_section(cls: type[T], table: Any, *, file: str, entry: str | None, section: str) -> T:
+    """Build the dataclass ``cls`` whose fields are all ``Range`` from a TOML table."""
+    names = table_fields(cls, table, file=file, entry=entry, section=section)
     values = {}
     for name in names:
         key = f"{section}.{name}"
@@ -306,12 +313,7 @@ def check_within(params: Any, bounds: Any, *, file: str, entry: str | None, sect
 
 
 def _parse_constants(table: Any, *, file: str) -> AgentConstants:
-    if not isinstance(table, dict):
-        raise ConfigError("expected a table", file=file, field="agent")
-    names = [f.name for f in fields(AgentConstants)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown}; allowed: {names}", file=file, field=f"agent.{unknown[0]}")
+    names = table_fields(AgentConstants, table, file=file, entry=None, section="agent")
     values = {}
     for name in names:
         if name not in table:

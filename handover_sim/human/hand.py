@@ -43,6 +43,8 @@ PALM_FACE_OFFSET_M = 0.035
 PALM_HALF_HEIGHT_M = 0.045
 #: Damping of the pad joints (N·s/m): free closing speed = force / damping.
 FINGER_DAMPING_N_S_PER_M = 10.0
+#: Pad travel from open to the grasp centre; inner faces at ±(travel − q) (m).
+PAD_TRAVEL_M = 0.085
 
 
 def hand_mjcf():

@@ -43,6 +43,7 @@ from handover_sim.human.behaviours import (
     UpwardPullParams,
     check_within,
     load_behaviours,
+    table_fields,
     parse_section,
     read_toml,
 )
@@ -206,12 +207,7 @@ def _parse_profile(pid: str, table: Any, *, file: str, library: BehaviourLibrary
 
 
 def _parse_scalars(cls: type, table: Any, *, file: str, entry: str, section: str):
-    if not isinstance(table, dict):
-        raise ConfigError("expected a table", file=file, entry=entry, field=section)
-    names = [f.name for f in fields(cls)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown}; allowed: {names}", file=file, entry=entry, field=f"{section}.{unknown[0]}")
+    names = table_fields(cls, table, file=file, entry=entry, section=section)
     values = {}
     for name in names:
         key = f"{section}.{name}"
@@ -225,12 +221,7 @@ def _parse_scalars(cls: type, table: Any, *, file: str, entry: str, section: str
 
 
 def _parse_placement(table: Any, *, file: str, entry: str) -> Placement:
-    if not isinstance(table, dict):
-        raise ConfigError("expected a table", file=file, entry=entry, field="placement")
-    names = [f.name for f in fields(Placement)]
-    unknown = sorted(set(table) - set(names))
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown}; allowed: {names}", file=file, entry=entry, field=f"placement.{unknown[0]}")
+    names = table_fields(Placement, table, file=file, entry=entry, section="placement")
     values = {}
     for name in names:
         key = f"placement.{name}"

@@ -4,12 +4,14 @@ the agent moves only targets (no applied forces)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from handover_sim.errors import ConfigError
 from handover_sim.human.agent import HumanAgent, ObjectFacts
-from handover_sim.human.hand import HumanSense
+from handover_sim.human.hand import PAD_TRAVEL_M, HumanSense
 from handover_sim.objects import get_object
 from tests.human.robot_probe import ProbeTrial
 
@@ -112,7 +114,7 @@ def _preshaped_gap(agent: HumanAgent) -> float:
     """Pad closure the agent pre-shapes to: each pad ``aperture_margin_m`` outside the
     wider of the receiver's region and the whole object (along world y, palm forward)."""
     half = max(float(agent._half_extents()[1]), float((np.abs(agent.aim_xmat) @ np.asarray(agent.obj.half_size_m))[1]))
-    return 0.085 - half - agent.draw.aperture_margin_m
+    return PAD_TRAVEL_M - half - agent.draw.aperture_margin_m
 
 
 def test_pads_preshape_to_the_object_then_close_on_the_first_touch(person, participants_dir):
@@ -152,8 +154,6 @@ def test_arm_damping_rises_to_the_hold_ratio_while_gripping(person, library):
 def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_grasp(person, library):
     """Leaving a touch from below, the robot's reach may lower the object onto the palm:
     the hand goes on around to grasp instead of pausing at every such touch."""
-    from dataclasses import replace
-
     agent = _agent(person, library, 0, behaviour="firm_grasp")
     hand = np.array([0.55, 0.0, 0.85])
     agent.rpy = agent._palm_up()
