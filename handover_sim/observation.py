@@ -7,7 +7,7 @@ from simulator ground truth.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,11 @@ class Observation:
     hand_position_m: np.ndarray
     #: Translational operational-space inertia Λ at the TCP (kg, 3×3).
     operational_mass_kg: np.ndarray
+    #: The TCP's offset from the centre of the part the person takes (world, m): the
+    #: giver knows which object it holds and where on it people take it (the object
+    #: catalogue), so the vision reach brings that part, not its own fingers, to the
+    #: hand (r_d = p + offset). Zero: the TCP itself goes to the hand.
+    handover_offset_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 @dataclass(frozen=True, slots=True)

@@ -52,6 +52,8 @@ class RobotRig:
         self.observer = MomentumObserver(self.sensing.observer_gain_per_s, self.dt)
         self.camera = HandCamera(self.sensing, rng)
         self.load_n = 0.0
+        #: TCP minus the centre of the part the person takes (world, m; see Observation).
+        self.handover_offset_m = np.zeros(3)
         self._observing = False
         #: Latest F/T force on the gripper, world frame (N).
         self.ft_force_world = np.zeros(3)
@@ -163,4 +165,5 @@ class RobotRig:
             load_n=self.load_n,
             hand_position_m=np.array(hand_position_m, dtype=float),
             operational_mass_kg=state.lambda_t.copy(),
+            handover_offset_m=self.handover_offset_m,
         )

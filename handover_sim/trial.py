@@ -31,6 +31,7 @@ from handover_sim.human.hand import HandParams, HumanHand, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
 from handover_sim.human.population import get_participant
 from handover_sim.objects import add_object_body, get_object
+from handover_sim.objects.geometry import human_grasp_box
 from handover_sim.policy import load_policy
 from handover_sim.protocol import TrialSettings, TrialSpec
 from handover_sim.rig import RobotRig
@@ -157,6 +158,12 @@ class Trial:
         self.rig.grasp(OBJECT_BODY, tcp_in_object_m=np.asarray(self.object.grasp.tcp_in_object_m),
                        width_m=self.object.grasp.width_m, rotation=object_rotation)
         self.load_n = self.rig.hold_and_measure_load()
+        # The giver knows where on its object people take it: the vision reach brings
+        # that part to the hand (the orientation is held, so the offset is constant).
+        part_centre, _ = human_grasp_box(self.object)
+        object_xmat = self.data.xmat[self.object_id].reshape(3, 3)
+        self.rig.handover_offset_m = self.rig.state.position - (
+            self.data.xpos[self.object_id] + object_xmat @ part_centre)
         self._grasp_point = np.asarray(self.object.grasp.tcp_in_object_m, dtype=float)
         self._check("setup")
         # The participant is told the object and where it is held (the announced pose).

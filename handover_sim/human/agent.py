@@ -197,7 +197,7 @@ class HumanAgent:
         self.aim_xmat = np.eye(3) if object_xmat is None else np.asarray(object_xmat, float).reshape(3, 3).copy()
         self.felt_pos: np.ndarray | None = None
         self.felt_xmat: np.ndarray | None = None
-        self._was_palm = self._was_pads = False
+        self._last_palm = self._last_pads = self._last_other = -math.inf
         self._truth_pos, self._truth_xmat = self.aim_pos.copy(), self.aim_xmat.copy()
         self.plan = plan[1:]
         self.sequence, self.events = [], []
@@ -320,6 +320,7 @@ class HumanAgent:
         transport to its pre-pose (a primitive begun by a touch sets its phase itself)."""
         self.name, self.phase, self.t_phase = name, "", t
         self.grope_shift = np.zeros(3)
+        self.back_off = False
         if not self.sequence or self.sequence[-1] != name:
             self.sequence.append(name)
             self.events.append((float(t), name))
@@ -384,10 +385,19 @@ class HumanAgent:
         self._truth_pos, self._truth_xmat = sense.object_pos_m, sense.object_xmat
         if palm or pads:
             self.felt_pos, self.felt_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
-        new_touch = (palm and not self._was_palm) or (pads and not self._was_pads)
-        self._was_palm, self._was_pads = palm, pads
+        other = sense.touching_other
+        # A touch is new when that part has felt nothing for the debounce time (a
+        # sliding or resting contact flickers below the threshold between steps).
+        quiet = self.c.touch_debounce_s
+        new_touch = (palm and t - self._last_palm > quiet) or (pads and t - self._last_pads > quiet)
+        bumped = other and t - self._last_other > quiet and not (palm or pads)
+        self._last_palm = t if palm else self._last_palm
+        self._last_pads = t if pads else self._last_pads
+        self._last_other = t if other else self._last_other
         if new_touch and self.phase in ("transport", "approach", "rise") and not self.gripping:
             self._touched(t, sense)
+        elif bumped and self.phase in ("transport", "approach") and not self.gripping:
+            self._bumped_robot(t, sense)
         self._update_grip(sense, dt)
         getattr(self, f"_step_{self.name}")(t, dt, sense)
         if self._preshaping():
@@ -439,13 +449,25 @@ class HumanAgent:
             return
         else:
             # A finger or the thumb bumped into the object: it lies on that pad's side,
-            # so the next try aims a groping step that way (the hand's y axis).
+            # so the next try aims a groping step that way (the hand's y axis). After
+            # the pause the hand first draws back by the pre-grasp clearance, so the
+            # pads clear the face before it moves sideways to the new pre-pose.
             if sense.thumb_n + sense.finger_n > thr:
                 side = 1.0 if sense.finger_n > sense.thumb_n else -1.0
                 self.grope_shift = self.grope_shift + side * self.c.grope_step_m * sense.hand_xmat[:, 1]
                 self.aim_pos = self.aim_pos + self.grope_shift
             self.target = sense.grasp_pos_m.copy()
+            self.back_off = True
             self.phase, self.t_phase = "paused", t
+
+    def _bumped_robot(self, t: float, sense: HumanSense) -> None:
+        """The hand ran into the robot, not the object: it stops, and after a pause
+        re-aims a groping step lower (the gripper holds the object from above)."""
+        if self.name == "reach":
+            self._start(self.plan.pop(0), t, moving=False)
+        self.aim_pos = self.aim_pos - np.array([0.0, 0.0, self.c.grope_step_m])
+        self.target = sense.grasp_pos_m.copy()
+        self.phase, self.t_phase = "paused", t
 
     def _palm_on_face(self, t: float, sense: HumanSense) -> None:
         """The palm touched the object's face: light touch, then grasp where touched
@@ -550,7 +572,12 @@ class HumanAgent:
             return False
         if t - self.t_phase >= self.c.touch_pause_s:
             goal, rpy = self._goal_for(self.name)
-            self._go(self._waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
+            waypoints = self._waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s)
+            if self.back_off:
+                back = self.target + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
+                waypoints.insert(0, (back, self.rpy.copy(), self.draw.reach_speed_m_per_s))
+                self.back_off = False
+            self._go(waypoints, "transport", t)
         return True
 
     def _step_reach(self, t: float, dt: float, sense: HumanSense) -> None:

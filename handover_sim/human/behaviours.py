@@ -203,7 +203,9 @@ class AgentConstants:
     force_regulation_range_m: float
     #: Still time after an unexpected touch before the intended motion continues (s).
     touch_pause_s: float
-    #: Sideways re-aim after a finger or the thumb bumps into the object (m).
+    #: A touch is new only after the part felt nothing for this long (s).
+    touch_debounce_s: float
+    #: Sideways re-aim after a pad bumps into the object; lower after a bump into the robot (m).
     grope_step_m: float
     #: Distance before a transport's goal over which the hand slows to the approach speed (m).
     slowdown_distance_m: float

@@ -2,7 +2,10 @@
 
 Paper (section "Deciding Informative Motion" and "Baselines"): with no contact
 (‖f‖ < 0.5 N) the gripper is guided to the camera's hand estimate, r_d = p; the
-baselines, once contact is detected, set the current position q as r_d.
+baselines, once contact is detected, set the current position q as r_d. We add the
+observation's handover offset to p, so the part of the object the person takes (not
+the robot's fingers) meets the hand: the paper does not say where on the gripper p is
+aimed, and a TCP aimed at the palm puts the robot's fingers into the hand.
 """
 
 from __future__ import annotations
@@ -20,9 +23,10 @@ HoldMode = Literal["latch", "follow"]
 
 
 def vision_target(obs: Observation, current: np.ndarray) -> np.ndarray:
-    """r_d = p, or the current target while the camera has no (finite) estimate."""
+    """r_d = p + handover offset, or the current target while the camera has no
+    (finite) estimate."""
     p = obs.hand_position_m
-    return np.array(p, dtype=float) if np.all(np.isfinite(p)) else current
+    return np.asarray(p, dtype=float) + obs.handover_offset_m if np.all(np.isfinite(p)) else current
 
 
 class ContactHold:

@@ -83,9 +83,9 @@ def test_draw_is_deterministic_for_a_seed(library):
     c = draw_participants(model, count=6, prefix="T", seed=8, library=library)
     assert profiles_to_toml(a, header="h") == profiles_to_toml(b, header="h")
     assert profiles_to_toml(a, header="h") != profiles_to_toml(c, header="h")
-    # Quota: 6 × weights (0.4, 0.3, 0.3) → 2/2/2 after largest remainder (2.4, 1.8, 1.8).
-    assert sorted(p.exploration_style for p in a.values()) == ["direct", "direct", "from_below", "from_below",
-                                                               "from_side", "from_side"]
+    # Quota: 6 × weights (0.6, 0.2, 0.2) = (3.6, 1.2, 1.2) → 4/1/1 after largest remainder.
+    assert [s["weight"] for s in model.exploration_styles] == [0.6, 0.2, 0.2]
+    assert sorted(p.exploration_style for p in a.values()) == ["direct"] * 4 + ["from_below", "from_side"]
 
 
 def test_drawn_profiles_read_back_identically(tmp_path, library):
