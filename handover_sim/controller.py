@@ -123,13 +123,16 @@ class Gripper:
     effect `release_latency_s` after it is commanded: the Franka Hand is driven through
     its own non-real-time command interface, and users measure 0.5–1 s from a move or
     grasp command to the start of the motion (libfranka issues 177 and 226, franky
-    issue 76: `move_async` blocks ~0.5 s, gello issue 54: 0.5–1 s); 0.5 s, the low end,
-    is our estimate. Then the squeeze stops at once (the target jumps to the fingers'
+    issue 76: `move_async` blocks ~0.5 s, gello issue 54: 0.5–1 s); we take 0.75 s, the
+    middle of that range. (Until session 3 it was 0.5 s, the low end; on the 12-person
+    calibration draw the middle raised force_thr's success on direct grasps, whose
+    grip is still building 0.5 s after the first touch. Pilot-side figures are in the
+    issue 6 closing note.) Then the squeeze stops at once (the target jumps to the fingers'
     position) and the fingers open to 0.08 m.
     """
 
     def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05,
-                 release_latency_s: float = 0.5) -> None:
+                 release_latency_s: float = 0.75) -> None:
         self.index = index
         self.dt = float(model.opt.timestep)
         self.speed = speed_mps

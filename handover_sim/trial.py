@@ -164,7 +164,10 @@ class Trial:
         object_xmat = self.data.xmat[self.object_id].reshape(3, 3)
         self.rig.handover_offset_m = self.rig.state.position - (
             self.data.xpos[self.object_id] + object_xmat @ part_centre)
-        self._grasp_point = np.asarray(self.object.grasp.tcp_in_object_m, dtype=float)
+        # Where the TCP sits in the object frame once grasped, measured: the cracker box
+        # (13 mm of opening to spare) settles 3.7 cm off the catalogue's nominal point,
+        # which made every trial with it "knocked out of the gripper" at 0.05 s.
+        self._grasp_point = object_xmat.T @ (self.rig.state.position - self.data.xpos[self.object_id])
         self._check("setup")
         # The participant is told the object and where it is held (the announced pose).
         self.agent.reset(t_s=0.0, hand_pos_m=self.hand.grasp_position(),

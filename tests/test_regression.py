@@ -4,9 +4,10 @@ The reduced protocol (experiments/regression.toml, 90 study trials, a few minute
 2 cores) checks the ranking with bounds widened for its smaller sample; the full
 360-trial protocol checks the issue's bounds.
 
-Both are marked slow for now: the population model is not yet calibrated on the pilot
-(issue 6), and until it is they fail (pilot figures in the issue note). Once calibrated,
-the reduced one moves into the default run.
+Both are marked slow for now: with the population calibrated on pilot draws (session 3
+of issue 6) the baselines fall in the paper's band on the study draw (force_thr 61.7 %,
+weight_thr 56.7 %), but active_sensing reaches 85.8 %, short of 95 %, so they fail.
+The reduced one moves into the default run once active_sensing meets its bound.
 """
 
 import pandas as pd

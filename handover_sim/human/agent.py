@@ -96,6 +96,7 @@ class TrialDraw:
     hold_damping_ratio: float
     pull_load_ratio: float
     pull_lift_m: float
+    pull_min_force_n: float
     patience_s: float
     palm_tilt_rad: float
     contact_offset_m: float
@@ -172,6 +173,7 @@ class HumanAgent:
             hold_damping_ratio=p.firm_grasp.hold_damping_ratio.draw(rng),
             pull_load_ratio=p.upward_pull.load_ratio.draw(rng),
             pull_lift_m=p.upward_pull.lift_m.draw(rng),
+            pull_min_force_n=p.upward_pull.min_force_n.draw(rng),
             patience_s=p.give_up.patience_s.draw(rng),
         )
         tfb = p.touch_from_below
@@ -341,7 +343,7 @@ class HumanAgent:
             self.rise_s = pull.rise_time_s.draw(self.rng)
             self.duration = math.inf if self.override else pull.hold_s.draw(self.rng)
             self.pull_base = self.target.copy()
-            self.pull_n = d.pull_load_ratio * d.weight_estimate_n
+            self.pull_n = max(d.pull_load_ratio * d.weight_estimate_n, d.pull_min_force_n)
             # First guess of the lift for the pull force; the regulation corrects it.
             self.lift0 = max(d.pull_lift_m, self.pull_n / self.k)
             self.lift_correction = 0.0
@@ -706,7 +708,7 @@ class HumanAgent:
 
     def _step_upward_pull(self, t: float, dt: float, sense: HumanSense) -> None:
         """Lift the target so the hand pulls with ``pull_load_ratio`` × the expected
-        weight: a first-guess lift, slowly corrected by the felt pull (the robot yields
+        weight (at least ``pull_min_force_n``): a first-guess lift, slowly corrected by the felt pull (the robot yields
         under the pull, so a fixed lift would pull less)."""
         c = self.c
         s = min(1.0, (t - self.t_phase) / max(self.rise_s, 1e-6))

@@ -128,10 +128,13 @@ class LateralPushParams:
 
 @dataclass(frozen=True, kw_only=True)
 class UpwardPullParams:
-    """After a grasp, move the target up: by ``lift_m`` or by ``load_ratio`` × L / K."""
+    """After a grasp, move the target up: by ``lift_m`` or to pull with
+    max(``load_ratio`` × L, ``min_force_n``)."""
 
     #: Pull force as a multiple of the expected object weight L (dimensionless).
     load_ratio: Range
+    #: Smallest pull force (N): a light object is lifted perceptibly, not by a ratio.
+    min_force_n: Range
     #: Minimum target lift (m).
     lift_m: Range
     #: Time to raise (and later lower) the target (s).

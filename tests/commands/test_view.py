@@ -14,21 +14,22 @@ from handover_sim.cli import main
 from handover_sim.commands import view
 from handover_sim.recording import APPLICATION_ID, recording_filename
 
-#: Two short trials of one pilot participant who grasps firmly: ActiveSensing probes and hands
-#: over (success, not recorded), ForceThr lets go at the first touch (fails, recorded).
+#: Two short trials of a pilot participant who grasps firmly and never pulls up, on the
+#: bleach cleanser: ActiveSensing probes and hands over (success, not recorded); WeightThr
+#: never sees 80 % of the load taken and does not let go (no release, recorded).
 TINY_EXPERIMENT = """
 name = "tiny"
 population = "pilot"
-participants = ["X01"]
-objects = ["toothbrush"]
+participants = ["X03"]
+objects = ["bleach_cleanser"]
 objects_per_participant = 1
 participants_per_object = 1
-methods = ["active_sensing", "force_thr"]
+methods = ["active_sensing", "weight_thr"]
 master_seed = 11
 behaviour = "firm_grasp"
 
 [trial]
-max_duration_s = 5.0
+max_duration_s = 8.0
 """
 
 
@@ -107,7 +108,7 @@ def test_spawns_the_viewer_with_a_display(run_dir, monkeypatch, capsys):
 def test_unknown_trial_lists_the_recorded_ids(run_dir, capsys):
     assert main(["view", str(run_dir), "--trial", "P99/nothing/none"]) == 2
     err = capsys.readouterr().err
-    assert "no recording of trial 'P99/nothing/none'" in err and "recorded: X01/toothbrush/" in err
+    assert "no recording of trial 'P99/nothing/none'" in err and "recorded: X03/bleach_cleanser/weight_thr" in err
     assert "Traceback" not in err
 
 

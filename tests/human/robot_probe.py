@@ -136,9 +136,10 @@ class ProbeTrial:
         return self.mean_force(window_s)
 
     def release(self) -> tuple[bool, object]:
-        """Open the gripper now; returns the firm-grasp label at this instant."""
+        """Open the gripper now (without the command latency, so the fingers move at
+        once); returns the firm-grasp label at this instant."""
         firm, details = self.trial.labeler.label()
-        self.rig.gripper.open(self.data)
+        self.rig.gripper.open(self.data, immediately=True)
         self.released = True
         self.trial.drop.start(self.data, self.t)
         return firm, details

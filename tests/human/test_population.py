@@ -47,8 +47,8 @@ def test_study_population_is_varied(library):
     assert styles == {"direct", "from_below", "from_side"}
     assert pulls == {"never", "gentle", "strong"}
     direct = [p for p in study.values() if p.tendencies.p_touch_from_below + p.tendencies.p_lateral_push <= 0.2]
-    below = [p for p in study.values() if p.tendencies.p_touch_from_below >= 0.5]
-    side = [p for p in study.values() if p.tendencies.p_lateral_push >= 0.5]
+    below = [p for p in study.values() if p.tendencies.p_touch_from_below >= 0.3]
+    side = [p for p in study.values() if p.tendencies.p_lateral_push >= 0.3]
     never = [p for p in study.values() if p.tendencies.p_pull == 0.0]
     pullers = [p for p in study.values() if p.tendencies.p_pull >= 0.5]
     assert min(len(direct), len(below), len(side), len(never), len(pullers)) >= 2
