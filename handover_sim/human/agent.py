@@ -509,7 +509,11 @@ class HumanAgent:
         toward the intended force while the part touches (held when contact is lost)."""
         c = self.c
         if felt_n > c.contact_threshold_n:
-            self.press_correction += (self.press_n - felt_n) / self.k * dt / max(c.force_regulation_time_s, 1e-6)
+            # Along a horizontal press (palm on a face, lateral push) the person yields
+            # quickly to an object the robot brings on; a vertical press is corrected
+            # slowly, so the robot's vertical probes meet the arm's impedance.
+            tau = c.force_regulation_time_s if abs(self.press_dir[2]) > 0.5 else c.face_regulation_time_s
+            self.press_correction += (self.press_n - felt_n) / self.k * dt / max(tau, 1e-6)
             self.press_correction = float(np.clip(self.press_correction, -c.force_regulation_range_m,
                                                   c.force_regulation_range_m))
         self.target = self.press_base + self.press_dir * (self.press_n / self.k + self.press_correction)

@@ -202,6 +202,9 @@ class AgentConstants:
     #: Time constant of the slow correction that keeps a pressing force (light touch,
     #: preload, push, pull) at its intended value while the robot yields or moves (s).
     force_regulation_time_s: float
+    #: The same for a horizontal press on a face (palm touch, lateral push), whose
+    #: direction no probe moves along (s).
+    face_regulation_time_s: float
     #: Largest correction of the pressing target by that regulation (m).
     force_regulation_range_m: float
     #: Still time after an unexpected touch before the intended motion continues (s).

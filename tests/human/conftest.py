@@ -28,13 +28,14 @@ def pilot(library):
 @pytest.fixture(scope="session")
 def person(pilot):
     """A deterministic participant (every range collapsed to its midpoint), K = 400 N/m.
-    Its touch from below is pinned (preload 0.93 N, tilt 0.42 rad, offset 17 mm, X03's
-    midpoints in the pilot draw of 2b37f76), so redrawing the pilot does not change
-    what the incidental-touch physics tests check."""
+    Its incidental touches are pinned (touch from below: preload 0.93 N, tilt 0.42 rad,
+    offset 17 mm, X03's midpoints in the pilot draw of 2b37f76; lateral push 2 N), so
+    redrawing the pilot does not change what the incidental-touch physics tests check."""
     base = fixed_profile(pilot["X03"], stiffness_n_per_m=400.0, damping_ratio=1.0)
     below = replace(base.touch_from_below, preload_n=_fixed(0.9336), palm_tilt_rad=_fixed(0.4167),
                     contact_offset_m=_fixed(0.0168))
-    return replace(base, touch_from_below=below)
+    push = replace(base.lateral_push, force_n=_fixed(2.0))
+    return replace(base, touch_from_below=below, lateral_push=push)
 
 
 @pytest.fixture(scope="session")
