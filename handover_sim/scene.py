@@ -31,11 +31,20 @@ GRASP_OBJECT_ROTATIONS = {
 GRASP_TCP_ROTATIONS = {"-y": SIDE_TCP_ROTATION, "+y": SIDE_TCP_ROTATION, "+z": TOP_TCP_ROTATION}
 
 
-def grasp_rotations(approach: str) -> tuple[np.ndarray, np.ndarray]:
-    """(TCP rotation, object rotation) in world for a grasp from side `approach`."""
+def grasp_rotations(approach: str, yaw_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(TCP rotation, object rotation) in world for a grasp from side `approach`, the
+    whole grasp turned by `yaw_deg` about world z (the gripper keeps its hold)."""
     if approach not in GRASP_OBJECT_ROTATIONS:
         raise ModelError(f"no handover grasp from side '{approach}'; supported: {', '.join(GRASP_OBJECT_ROTATIONS)}")
-    return GRASP_TCP_ROTATIONS[approach], GRASP_OBJECT_ROTATIONS[approach]
+    # The two-finger hand is symmetric under a half turn about its approach axis: the
+    # gripper turns by the yaw brought into [-90°, 90°), which keeps the wrist in reach.
+    gripper_yaw = (yaw_deg + 90.0) % 180.0 - 90.0
+    return _turn_z(gripper_yaw) @ GRASP_TCP_ROTATIONS[approach], _turn_z(yaw_deg) @ GRASP_OBJECT_ROTATIONS[approach]
+
+
+def _turn_z(deg: float) -> np.ndarray:
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def scene_spec(path: str | Path | None = None) -> mujoco.MjSpec:

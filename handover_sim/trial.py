@@ -49,6 +49,13 @@ CONTACT_FORCE_N = 0.1
 OBJECT_LOST_M = 0.03
 #: How often the state is checked for divergence and MuJoCo warnings (steps).
 CHECK_EVERY = 50
+#: Farthest the wrist (joint 7, fr3_link7) may be taken from the shoulder (joint 2,
+#: fr3_link2) (m). Holding an object from above, the wrist sits 0.24 m over the TCP;
+#: beyond ≈ 0.78 m the elbow is straight (joint 4 at its limit), the IK finds no posture
+#: and the operational-space controller saturates and drops the arm (6 of 8 pilot
+#: trials with the mug and the drill before this limit). Side grasps keep the wrist
+#: within 0.56 m of the shoulder in the whole workspace box, so the limit never binds.
+WRIST_REACH_M = 0.75
 #: Columns that depend on the machine, not on the simulation.
 NONDETERMINISTIC_COLUMNS = ("wall_time_s", "real_time_factor")
 
@@ -151,7 +158,7 @@ class Trial:
     # --------------------------------------------------------------------- setup
     def setup(self) -> None:
         """Start pose, grasp, load measurement; the human waits at rest meanwhile."""
-        tcp_rotation, object_rotation = grasp_rotations(self.object.grasp.approach)
+        tcp_rotation, object_rotation = grasp_rotations(self.object.grasp.approach, self.object.grasp.yaw_deg)
         self.start_tcp = self.settings.start_pose.sample(self.rng_robot)
         self.hand.reset()
         self.rig.set_posture(solve_posture(self.start_tcp, tcp_rotation))
@@ -164,6 +171,10 @@ class Trial:
         object_xmat = self.data.xmat[self.object_id].reshape(3, 3)
         self.rig.handover_offset_m = self.rig.state.position - (
             self.data.xpos[self.object_id] + object_xmat @ part_centre)
+        # The arm's reach (see WRIST_REACH_M): the orientation is held, so the wrist's
+        # offset from the TCP is constant.
+        self._shoulder = self.data.xpos[self.model.body("fr3_link2").id].copy()
+        self._wrist_from_tcp = self.data.xpos[self.model.body("fr3_link7").id] - self.rig.state.position
         # Where the TCP sits in the object frame once grasped, measured: the cracker box
         # (13 mm of opening to spare) settles 3.7 cm off the catalogue's nominal point,
         # which made every trial with it "knocked out of the gripper" at 0.05 s.
@@ -176,6 +187,14 @@ class Trial:
         self.rig.camera.reset(0.0, self.hand.palm_position())
         self.observation = self.rig.observation(0.0, self.rig.camera.estimate)
         self.policy.reset(self.load_n, self.observation)
+
+    def _within_reach(self, target: np.ndarray) -> None:
+        """Pull a TCP target in (in place) so the wrist stays within WRIST_REACH_M of the
+        shoulder."""
+        arm = target + self._wrist_from_tcp - self._shoulder
+        length = float(np.linalg.norm(arm))
+        if length > WRIST_REACH_M:
+            target[:] = self._shoulder + arm * (WRIST_REACH_M / length) - self._wrist_from_tcp
 
     def _object_lost(self) -> bool:
         """The grasp point has left the fingers (> 3 cm from the TCP) without a release."""
@@ -240,6 +259,7 @@ class Trial:
             if self.release_time_s is None:
                 action = self.action = self.policy.step(obs)
                 np.clip(action.reference_m, self._workspace_lo, self._workspace_hi, out=self._target)
+                self._within_reach(self._target)
                 rig.controller.set_target(self._target)
                 if action.release:
                     self._release(result, t, recorder)

@@ -193,6 +193,9 @@ class GraspSpec:
     tcp_in_object_m: Vec3
     #: Side the gripper comes from (the hand sits on that side of the object).
     approach: Side
+    #: Turn of the whole grasp (object and gripper) about world z from the approach's
+    #: standard presentation (deg): which side of the object faces the person.
+    yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.width_m > 0:
@@ -461,7 +464,8 @@ _OBJECT_KEYS = {
     "mass_kg": True, "size_m": True, "material": False, "friction": True,
     "grasp": True, "human_grasp": True, "contact": False, "part": True,
 }  # fmt: skip
-_GRASP_KEYS = {"feature": False, "width_m": True, "z_min_m": True, "z_max_m": True, "tcp_in_object_m": True, "approach": True}
+_GRASP_KEYS = {"feature": False, "width_m": True, "z_min_m": True, "z_max_m": True, "tcp_in_object_m": True, "approach": True,
+               "yaw_deg": False}
 _HUMAN_KEYS = {"region": False, "z_m": True, "parts": False, "sides": False}
 _CONTACT_KEYS = {k: False for k in ("condim", "torsional_friction_m", "rolling_friction_m", "priority", "solref", "solimp")}
 _PART_KEYS = {
@@ -551,6 +555,7 @@ def _build_object(entry: Any, defaults: dict[str, Any], file: Path) -> ObjectSpe
         z_max_m=_number(grasp_raw, "z_max_m", "grasp."),
         tcp_in_object_m=_vector(grasp_raw, "tcp_in_object_m", 3, "grasp."),
         approach=_string(grasp_raw, "approach", "grasp."),
+        yaw_deg=_number(grasp_raw, "yaw_deg", "grasp.") if "yaw_deg" in grasp_raw else 0.0,
     )
     max_width = float(defaults["max_grasp_width_m"])
     if grasp.width_m >= max_width:

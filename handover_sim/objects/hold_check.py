@@ -80,7 +80,7 @@ def hold_check(obj: ObjectSpec, *, hold_s: float = 5.0, probe_m: float = 0.02, s
     model = compile_spec(spec, label=f"object {obj.name}")
     data = mujoco.MjData(model)
     rig = RobotRig(model, data, rng=np.random.default_rng(seed))
-    tcp_rotation, object_rotation = grasp_rotations(obj.grasp.approach)
+    tcp_rotation, object_rotation = grasp_rotations(obj.grasp.approach, obj.grasp.yaw_deg)
     rig.set_posture(solve_posture(np.asarray(StartPoseRange().center_m), tcp_rotation))
     grasp_point = np.asarray(obj.grasp.tcp_in_object_m)
     rig.grasp("object", tcp_in_object_m=grasp_point, width_m=obj.grasp.width_m, rotation=object_rotation)
