@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from handover_sim.cli import main
@@ -83,3 +84,39 @@ def test_every_object_and_behaviour_runs_clean(behaviour):
         assert result.outcome != "sim_error", f"{name} × {behaviour}: {result.reason}"
         assert not checks.applied, f"{name} × {behaviour}: applied forces"
         assert math.isfinite(result.peak_force_n) and result.peak_force_n < 100.0, f"{name} × {behaviour}"
+
+
+def test_vision_offset_brings_the_receivers_part_to_the_palm():
+    """The handover offset is the TCP minus the centre of the receiver's part: a TCP at
+    p + offset puts that part (not the robot's fingers) at p."""
+    from handover_sim.objects.geometry import human_grasp_box
+
+    trial = Trial(_spec("toothbrush", 1))
+    trial.setup()
+    centre, _ = human_grasp_box(trial.object)
+    xmat = trial.data.xmat[trial.object_id].reshape(3, 3)
+    part = trial.data.xpos[trial.object_id] + xmat @ centre
+    np.testing.assert_allclose(trial.rig.state.position - trial.rig.handover_offset_m, part, atol=1e-9)
+    # The toothbrush is held at its head and taken by its handle, 8 cm lower.
+    assert trial.rig.handover_offset_m[2] > 0.05
+
+
+@pytest.mark.parametrize("obj", ["mug", "toothbrush"])
+def test_targets_keep_the_wrist_within_reach(obj):
+    from handover_sim.trial import WRIST_REACH_M
+
+    trial = Trial(_spec(obj, 1))
+    trial.setup()
+    for target in ([0.80, 0.0, 0.57], [0.80, 0.2, 0.27], [0.55, 0.0, 0.40]):
+        t = np.array(target, float)
+        before = t.copy()
+        trial._within_reach(t)
+        wrist = t + trial._wrist_from_tcp - trial._shoulder
+        assert np.linalg.norm(wrist) <= WRIST_REACH_M + 1e-9
+        if obj == "toothbrush":  # side grasp: the wrist is never near the limit
+            np.testing.assert_allclose(t, before)
+    # From above, the far high corner of the box is out of reach: it is pulled in.
+    if obj == "mug":
+        t = np.array([0.80, 0.0, 0.57])
+        trial._within_reach(t)
+        assert t[0] < 0.80

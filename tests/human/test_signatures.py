@@ -63,4 +63,7 @@ def test_lateral_push_gives_horizontal_force(person, participants_dir, weight):
 def test_upward_pull_exceeds_half_the_load(person, participants_dir, weight):
     p, rest, down, up = _signature(person, participants_dir, weight, "upward_pull")
     assert rest[2] >= 0.5 * p.load_n
+    # A light object is pulled with at least the person's smallest pull, not a ratio of
+    # its weight (0.6–2 L would be under 0.4 N for the toothbrush).
+    assert rest[2] >= 0.8 * person.upward_pull.min_force_n.lo
     assert p.trial.labeler.label()[0]

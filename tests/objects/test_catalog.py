@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import tomllib
 
+import numpy as np
 import pytest
 
 from handover_sim import paths
@@ -189,3 +190,21 @@ def test_invalid_toml_and_missing_file_raise_config_error(write_toml, tmp_path):
         load_catalog(write_toml("[[object]\nname = 1"))
     with pytest.raises(ConfigError, match="no such object file"):
         get_object(str(tmp_path / "absent.toml"))
+
+
+def test_mug_is_presented_with_its_handle_toward_the_person():
+    """grasp.yaw_deg turns object and gripper together: the mug's handle (object −x)
+    faces the person (world +x), and the gripper still closes across the object's x."""
+    from handover_sim.scene import grasp_rotations
+
+    mug = load_catalog()["mug"]
+    assert mug.grasp.yaw_deg == 90.0
+    tcp, obj = grasp_rotations(mug.grasp.approach, mug.grasp.yaw_deg)
+    np.testing.assert_allclose(obj @ np.array([-1.0, 0.0, 0.0]), [1.0, 0.0, 0.0], atol=1e-12)
+    # The fingers close along the TCP's y axis; it stays along the object's x axis.
+    np.testing.assert_allclose(abs(float((tcp[:, 1]) @ (obj[:, 0]))), 1.0, atol=1e-12)
+    # Without the turn (the drill) the same approach keeps its standard presentation.
+    tcp0, obj0 = grasp_rotations("+z")
+    np.testing.assert_allclose(abs(float(tcp0[:, 1] @ obj0[:, 0])), 1.0, atol=1e-12)
+    # The gripper turns by at most 90°: the two-finger hand is symmetric under a half turn.
+    np.testing.assert_allclose(abs(float(tcp[:, 0] @ tcp0[:, 0])), 0.0, atol=1e-12)

@@ -101,3 +101,12 @@ def test_missing_camera_estimate_keeps_target():
     policy.reset(5.0, observation(0.0, np.zeros(3), q=Q0))
     a = policy.step(observation(0.0, np.zeros(3), p=np.full(3, np.nan)))
     np.testing.assert_allclose(a.reference_m, Q0)
+
+
+@pytest.mark.parametrize("cls", [ForceThr, WeightThr])
+def test_vision_reach_brings_the_receivers_part_to_the_hand(cls):
+    policy = cls()
+    p, offset = Q0 + np.array([0.1, 0.0, -0.05]), np.array([0.0, 0.0, 0.06])
+    policy.reset(5.0, observation(0.0, np.zeros(3)))
+    a = policy.step(observation(0.0, np.zeros(3), p=p, offset=offset))
+    np.testing.assert_allclose(a.reference_m, p + offset)

@@ -15,7 +15,8 @@ LAMBDA = np.diag([3.0, 3.0, 3.0])  # operational mass (kg)
 Q0 = np.array([0.5, 0.0, 0.30])
 
 
-def observation(t: float, force: np.ndarray, *, q=Q0, v=np.zeros(3), r=None, u=np.zeros(3), load=5.0, p=None):
+def observation(t: float, force: np.ndarray, *, q=Q0, v=np.zeros(3), r=None, u=np.zeros(3), load=5.0, p=None,
+                offset=np.zeros(3)):
     return Observation(
         time_s=t,
         position_m=np.asarray(q, float),
@@ -26,6 +27,7 @@ def observation(t: float, force: np.ndarray, *, q=Q0, v=np.zeros(3), r=None, u=n
         load_n=load,
         hand_position_m=np.asarray(q if p is None else p, float),
         operational_mass_kg=LAMBDA,
+        handover_offset_m=np.asarray(offset, float),
     )
 
 
