@@ -4,10 +4,8 @@ The reduced protocol (experiments/regression.toml, 90 study trials, a few minute
 2 cores) checks the ranking with bounds widened for its smaller sample; the full
 360-trial protocol checks the issue's bounds.
 
-Both are marked slow for now: with the population calibrated on pilot draws (session 3
-of issue 6) the baselines fall in the paper's band on the study draw (force_thr 61.7 %,
-weight_thr 56.7 %), but active_sensing reaches 85.8 %, short of 95 %, so they fail.
-The reduced one moves into the default run once active_sensing meets its bound.
+The reduced one is in the default run (about 2 minutes on 2 cores); the full one is
+marked slow (about 7 minutes; also `handover-sim bench protocol`).
 """
 
 import pandas as pd
@@ -22,7 +20,7 @@ def _failure_modes(table: pd.DataFrame) -> dict[str, pd.DataFrame]:
 
 
 def check_result(table: pd.DataFrame, *, active_min: float, baseline_range: tuple[float, float],
-                 margin: float) -> None:
+                 margin: float, slower_than: tuple[str, ...] = ("force_thr", "weight_thr")) -> None:
     summary = summarise(table)
     rates = {m: v["success_rate"] for m, v in summary["methods"].items()}
     assert summary["sim_errors"] == 0, summary["failures"]
@@ -41,16 +39,20 @@ def check_result(table: pd.DataFrame, *, active_min: float, baseline_range: tupl
     weight = by_method["weight_thr"]
     assert ((weight["outcome"] == "premature_release") & (weight["weight_class"] == "light")).any()
     assert ((weight["outcome"] == "no_release") & (weight["weight_class"] == "heavy")).any()
-    # ActiveSensing probes before it lets go: longer handovers than both baselines.
+    # ActiveSensing probes before it lets go: longer handovers than the baselines.
     times = {m: v["handover_time_s"]["median"] for m, v in summary["methods"].items()}
-    assert times["active_sensing"] > times["force_thr"] and times["active_sensing"] > times["weight_thr"], times
+    for baseline in slower_than:
+        assert times["active_sensing"] > times[baseline], times
 
 
-@pytest.mark.slow
 def test_reduced_protocol_ranking_and_failure_modes(tmp_path):
     table = run_protocol("regression", tmp_path / "run", workers=2, record="none", progress=False)
     assert len(table) == 90
-    check_result(table, active_min=0.9, baseline_range=(0.45, 0.85), margin=0.15)
+    # Handover time against force_thr only: weight_thr's median over ~60 released trials
+    # mixes instant premature releases with pull-triggered ones 1–3 s after the touch and
+    # lands either side of active_sensing's (0.90 vs 0.76 s here; 0.43 vs 0.79 s on the
+    # full protocol, which checks both).
+    check_result(table, active_min=0.9, baseline_range=(0.45, 0.85), margin=0.15, slower_than=("force_thr",))
 
 
 @pytest.mark.slow

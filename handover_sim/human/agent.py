@@ -438,6 +438,12 @@ class HumanAgent:
             # The reach ends at the touch: the intended primitive starts from here.
             self._start(self.plan.pop(0), t, moving=False)
         thr = self.c.contact_threshold_n
+        if sense.touching_other and self.name in ("firm_grasp", "lateral_push"):
+            # The hand met the robot's fingers together with the object (a thin object
+            # held just above where the person takes it): they move off the gripper,
+            # lower, before touching again.
+            self._bumped_robot(t, sense)
+            return
         palm_forward = abs(self.rpy[1]) < _REACHED_RAD and sense.hand_xmat[0, 0] > 0.9
         palm_up = self.rpy[1] > 0.0
         from_above = sense.force_on_hand_n[2] < -0.5 * float(np.linalg.norm(sense.force_on_hand_n))
@@ -463,12 +469,13 @@ class HumanAgent:
             self.phase, self.t_phase = "paused", t
 
     def _bumped_robot(self, t: float, sense: HumanSense) -> None:
-        """The hand ran into the robot, not the object: it stops, and after a pause
-        re-aims a groping step lower (the gripper holds the object from above)."""
+        """The hand ran into the robot (a hard thing that is not the object): it draws
+        back by the pre-grasp clearance at once, and after the pause re-aims a groping
+        step lower (the gripper holds the object from above)."""
         if self.name == "reach":
             self._start(self.plan.pop(0), t, moving=False)
         self.aim_pos = self.aim_pos - np.array([0.0, 0.0, self.c.grope_step_m])
-        self.target = sense.grasp_pos_m.copy()
+        self.target = sense.grasp_pos_m + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
         self.phase, self.t_phase = "paused", t
 
     def _palm_on_face(self, t: float, sense: HumanSense) -> None:
