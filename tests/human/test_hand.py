@@ -12,6 +12,7 @@ import pytest
 from handover_sim.human.hand import (
     ARM_ACTUATORS,
     FINGER_DAMPING_N_S_PER_M,
+    PAD_TRAVEL_M,
     PALM_FACE_OFFSET_M,
     PALM_HALF_HEIGHT_M,
     HandCommand,
@@ -84,6 +85,7 @@ def test_agent_geometry_constants_match_the_model():
     assert palm.size[2] == pytest.approx(PALM_HALF_HEIGHT_M)
     for pad in ("thumb", "index", "middle"):
         assert model.dof_damping[model.jnt_dofadr[model.joint(pad).id]] == pytest.approx(FINGER_DAMPING_N_S_PER_M)
+        assert model.jnt_range[model.joint(pad).id][1] == pytest.approx(PAD_TRAVEL_M)
 
 
 def test_attached_hand_has_participant_gains_and_prefixed_names():
