@@ -52,9 +52,10 @@ CHECK_EVERY = 50
 #: Farthest the wrist (joint 7, fr3_link7) may be taken from the shoulder (joint 2,
 #: fr3_link2) (m). Holding an object from above, the wrist sits 0.24 m over the TCP;
 #: beyond ≈ 0.78 m the elbow is straight (joint 4 at its limit), the IK finds no posture
-#: and the operational-space controller saturates and drops the arm (6 of 8 pilot
-#: trials with the mug and the drill before this limit). Side grasps keep the wrist
-#: within 0.56 m of the shoulder in the whole workspace box, so the limit never binds.
+#: and the operational-space controller saturates and drops the arm (6 of the 8 pilot
+#: active_sensing trials with the mug and the drill before this limit). Side grasps
+#: keep the wrist within 0.56 m of the shoulder in the whole workspace box, so the
+#: limit never binds for them.
 WRIST_REACH_M = 0.75
 #: Columns that depend on the machine, not on the simulation.
 NONDETERMINISTIC_COLUMNS = ("wall_time_s", "real_time_factor")
