@@ -148,6 +148,15 @@ def _apply_test_force(rig: RobotRig, force: np.ndarray) -> None:
     rig.data.xfrc_applied[body, :3] = force
 
 
+def _force_trace(rig: RobotRig, seconds: float) -> np.ndarray:
+    """The observer's force at every step for `seconds` (steps × 3)."""
+    trace = np.empty((round(seconds / rig.dt), 3))
+    for i in range(len(trace)):
+        rig.step()
+        trace[i] = rig.interaction_force
+    return trace
+
+
 def check_observer(force_n: float = 2.0) -> list[CheckResult]:
     """The observer converges to a known applied force with time constant 1/K
     (noise free) and stays within the predicted noise band with noise on."""
@@ -158,11 +167,7 @@ def check_observer(force_n: float = 2.0) -> list[CheckResult]:
         rig = payload_rig(0.5, sensing=SensingConfig().noise_free())
         gain = rig.sensing.observer_gain_per_s
         _apply_test_force(rig, applied)
-        steps = round(0.5 / rig.dt)
-        trace = np.empty((steps, 3))
-        for i in range(steps):
-            rig.step()
-            trace[i] = rig.interaction_force
+        trace = _force_trace(rig, 0.5)
         along = trace @ applied / force_n
         final_error = float(np.linalg.norm(trace[-50:].mean(axis=0) - applied) / force_n)
         # Time to 63 % of the step: the observer's time constant 1/K, plus the
@@ -183,12 +188,7 @@ def check_observer(force_n: float = 2.0) -> list[CheckResult]:
     for sensing in (SensingConfig().noise_free(), SensingConfig()):
         rig = payload_rig(0.5, sensing=sensing, seed=1)
         _apply_test_force(rig, applied)
-        steps = round(2.0 / rig.dt)
-        trace = np.empty((steps, 3))
-        for i in range(steps):
-            rig.step()
-            trace[i] = rig.interaction_force
-        traces.append(trace)
+        traces.append(_force_trace(rig, 2.0))
     cfg = rig.sensing
     a = cfg.observer_gain_per_s * rig.dt
     sigma_site = np.array([cfg.force_noise_xy_n, cfg.force_noise_xy_n, cfg.force_noise_z_n])

@@ -719,8 +719,8 @@ class HumanAgent:
 
     def _step_upward_pull(self, t: float, dt: float, sense: HumanSense) -> None:
         """Lift the target so the hand pulls with ``pull_load_ratio`` × the expected
-        weight (at least ``pull_min_force_n``): a first-guess lift, slowly corrected by the felt pull (the robot yields
-        under the pull, so a fixed lift would pull less)."""
+        weight (at least ``pull_min_force_n``): a first-guess lift, slowly corrected by
+        the felt pull (the robot yields under the pull, so a fixed lift would pull less)."""
         c = self.c
         s = min(1.0, (t - self.t_phase) / max(self.rise_s, 1e-6))
         if self.phase in ("rise", "pull"):
