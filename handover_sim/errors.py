@@ -24,6 +24,7 @@ class ConfigError(HandoverSimError):
         entry: str | None = None,
         field: str | None = None,
     ) -> None:
+        self.message = message
         self.file = None if file is None else str(file)
         self.entry = entry
         self.field = field

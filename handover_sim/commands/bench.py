@@ -11,10 +11,10 @@ import importlib
 
 #: Benchmark name → (help, "module:function").
 TARGETS: dict[str, tuple[str, str]] = {
-    "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.robot_bench:run"),
-    "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.policy_bench:run"),
-    "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.runner:bench"),
-    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.recording:bench"),
+    "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.bench.robot:run"),
+    "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.bench.policies:run"),
+    "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.experiment.runner:bench"),
+    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.viz.recording:bench"),
 }
 
 

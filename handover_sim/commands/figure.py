@@ -39,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from handover_sim.blr_figure import plot_model_example, simulated_panels, synthetic_panels
+    from handover_sim.viz.blr_figure import plot_model_example, simulated_panels, synthetic_panels
 
     out = args.out or paths.ROOT / "runs" / "figures" / f"{args.name}_example.png"
     if args.source == "simulated":

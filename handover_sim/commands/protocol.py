@@ -28,8 +28,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from handover_sim.report import markdown, write_report
-    from handover_sim.runner import run_protocol
+    from handover_sim.experiment.report import markdown, write_report
+    from handover_sim.experiment.runner import run_protocol
 
     table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
                          limit=args.limit)

@@ -19,7 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from handover_sim.report import markdown, write_report
+    from handover_sim.experiment.report import markdown, write_report
 
     summary = write_report(args.run_dir)
     if args.json:

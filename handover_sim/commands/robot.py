@@ -28,10 +28,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     if args.bench:
-        from handover_sim import robot_bench
+        from handover_sim.bench import robot as robot_bench
 
         return robot_bench.run(args)
-    from handover_sim import robot_check
+    from handover_sim.robot import checks as robot_check
 
     results = robot_check.run_all()
     for result in results:

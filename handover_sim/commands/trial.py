@@ -46,8 +46,8 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.human.population import get_participant
     from handover_sim.objects import get_object
     from handover_sim.policy import load_policy
-    from handover_sim.protocol import TrialSettings, TrialSpec
-    from handover_sim.trial import run_trial
+    from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+    from handover_sim.trial.loop import run_trial
 
     if args.behaviour is not None and args.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
@@ -64,7 +64,7 @@ def _run(args: argparse.Namespace) -> int:
                      behaviour=args.behaviour, settings=settings)
     recorder = None
     if args.record:
-        from handover_sim.recording import TrialRecorder
+        from handover_sim.viz.recording import TrialRecorder
 
         recorder = TrialRecorder.to_file(args.record)
     result = run_trial(spec, recorder=recorder)

@@ -47,8 +47,8 @@ class RecordedTrial:
 
 def recorded_trials(run_dir: str | Path) -> list[RecordedTrial]:
     """The recordings of a run folder in plan order, joined with `trials.parquet`."""
-    from handover_sim.recording import recording_filename
-    from handover_sim.results import RunFolder
+    from handover_sim.viz.recording import recording_filename
+    from handover_sim.experiment.store import RunFolder
 
     folder = RunFolder(run_dir)
     directory = Path(run_dir)
@@ -101,7 +101,7 @@ def _select(trials: list[RecordedTrial], args: argparse.Namespace, run_dir: Path
 def blueprint_file() -> Path:
     """The viewer layout for trial recordings as a `.rbl` file (generated, under the cache)."""
     from handover_sim import paths
-    from handover_sim.recording import APPLICATION_ID, blueprint
+    from handover_sim.viz.recording import APPLICATION_ID, blueprint
 
     path = paths.CACHE / "rerun" / f"{APPLICATION_ID}.rbl"
     path.parent.mkdir(parents=True, exist_ok=True)

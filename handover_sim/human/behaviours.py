@@ -14,7 +14,6 @@ a whole trial (``HumanAgent(..., behaviour=NAME)``) are ``OVERRIDES``.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -22,6 +21,7 @@ from typing import Any, Literal, TypeVar
 import numpy as np
 
 from handover_sim import paths
+from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 
 BehaviourName = Literal[
@@ -335,17 +335,6 @@ def _parse_constants(table: Any, *, file: str) -> AgentConstants:
     if values["weight_estimate_error"] >= 1.0:
         raise ConfigError("must be < 1", file=file, field="agent.weight_estimate_error")
     return AgentConstants(**values)
-
-
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file; syntax errors become a ConfigError naming the file."""
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError("file not found", file=path) from None
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"invalid TOML: {err}", file=path) from None
 
 
 def load_behaviours(path: str | Path | None = None) -> BehaviourLibrary:

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from handover_sim import paths
+from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.human.behaviours import (
     PARAM_SECTIONS,
@@ -45,7 +46,6 @@ from handover_sim.human.behaviours import (
     load_behaviours,
     table_fields,
     parse_section,
-    read_toml,
 )
 
 #: Names of the committed participant files under ``scenarios/``.

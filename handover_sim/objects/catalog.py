@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 
 from handover_sim import paths
+from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -407,11 +407,11 @@ def _split_object_ref(text: str) -> tuple[Path | None, str | None]:
 
 @lru_cache(maxsize=16)
 def _load_cached(file: Path, mtime_ns: int) -> tuple[tuple[str, ObjectSpec], ...]:
-    raw = _read_toml(file)
+    raw = read_toml(file)
     main = paths.object_catalog().resolve()
     defaults: dict[str, Any] = {}
     if file != main and main.is_file():
-        defaults.update(_read_toml(main).get("defaults", {}))
+        defaults.update(read_toml(main).get("defaults", {}))
     own_defaults = raw.get("defaults", {})
     if not isinstance(own_defaults, dict):
         raise ConfigError("must be a table", file=file, field="defaults")
@@ -434,16 +434,6 @@ def _load_cached(file: Path, mtime_ns: int) -> tuple[tuple[str, ObjectSpec], ...
             raise ConfigError("name used twice", file=file, entry=obj.name, field="name")
         objects[obj.name] = obj
     return tuple(objects.items())
-
-
-def _read_toml(file: Path) -> dict[str, Any]:
-    try:
-        with file.open("rb") as handle:
-            return tomllib.load(handle)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"invalid TOML: {err}", file=file) from None
-    except OSError as err:
-        raise ConfigError(f"cannot read: {err.strerror}", file=file) from None
 
 
 _DEFAULT_KEYS = {

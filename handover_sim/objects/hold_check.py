@@ -21,10 +21,10 @@ import numpy as np
 from handover_sim.errors import SimulationError
 from handover_sim.objects.catalog import ObjectSpec, get_object, load_catalog
 from handover_sim.objects.mjcf import add_object_body
-from handover_sim.rig import RobotRig
-from handover_sim.robot import GRAVITY
-from handover_sim.scene import compile_spec, grasp_rotations, scene_spec
-from handover_sim.start_pose import StartPoseRange, solve_posture
+from handover_sim.robot.rig import RobotRig
+from handover_sim.robot.model import GRAVITY
+from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
+from handover_sim.robot.start_pose import StartPoseRange, solve_posture
 
 @dataclass(frozen=True, kw_only=True)
 class HoldCheckResult:

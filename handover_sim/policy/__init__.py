@@ -1,11 +1,11 @@
 """Release policies: the paper's ActiveSensing and the ForceThr / WeightThr baselines."""
 
-from handover_sim.policy.active_sensing import ActiveSensing, ActiveSensingConfig
-from handover_sim.policy.base import Policy, RateClock
-from handover_sim.policy.force_thr import ForceThr, ForceThrConfig
+from handover_sim.policy.active_sensing.policy import ActiveSensing, ActiveSensingConfig
+from handover_sim.policy.interface import Policy, RateClock
+from handover_sim.policy.baselines.force_thr import ForceThr, ForceThrConfig
 from handover_sim.policy.loading import load_policy, load_policy_config
 from handover_sim.policy.registry import get, names, register
-from handover_sim.policy.weight_thr import WeightThr, WeightThrConfig
+from handover_sim.policy.baselines.weight_thr import WeightThr, WeightThrConfig
 
 __all__ = [
     "ActiveSensing",

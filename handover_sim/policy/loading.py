@@ -18,8 +18,8 @@ from typing import Any
 from handover_sim.errors import ConfigError
 from handover_sim.paths import policy_file
 from handover_sim.policy import registry
-from handover_sim.policy.base import Policy
-from handover_sim.policy.config import build_config, read_toml
+from handover_sim.policy.interface import Policy
+from handover_sim.config import build_config, read_toml
 
 __all__ = ["load_policy", "load_policy_config", "resolve_method"]
 

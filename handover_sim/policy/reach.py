@@ -14,8 +14,8 @@ from typing import Literal
 
 import numpy as np
 
-from handover_sim.observation import Observation
-from handover_sim.policy.base import contact_detected
+from handover_sim.sensing.observation import Observation
+from handover_sim.policy.interface import contact_detected
 
 __all__ = ["ContactHold", "vision_target"]
 

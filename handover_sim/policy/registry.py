@@ -8,15 +8,15 @@ itself on import. Users add their own with ``register`` or name a class directly
 from __future__ import annotations
 
 from handover_sim.errors import ConfigError
-from handover_sim.policy.base import Policy
+from handover_sim.policy.interface import Policy
 
 __all__ = ["get", "names", "register"]
 
 
 def _builtins() -> dict[str, type[Policy]]:
-    from handover_sim.policy.active_sensing import ActiveSensing
-    from handover_sim.policy.force_thr import ForceThr
-    from handover_sim.policy.weight_thr import WeightThr
+    from handover_sim.policy.active_sensing.policy import ActiveSensing
+    from handover_sim.policy.baselines.force_thr import ForceThr
+    from handover_sim.policy.baselines.weight_thr import WeightThr
 
     return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "weight_thr": WeightThr}
 

@@ -12,7 +12,7 @@ import rerun as rr
 
 from handover_sim.cli import main
 from handover_sim.commands import view
-from handover_sim.recording import APPLICATION_ID, recording_filename
+from handover_sim.viz.recording import APPLICATION_ID, recording_filename
 
 #: Two short trials of a pilot participant who grasps firmly and never pulls up, on the
 #: bleach cleanser: ActiveSensing probes and hands over (success, not recorded); WeightThr

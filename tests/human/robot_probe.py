@@ -1,6 +1,6 @@
 """The real robot in the loop of the human tests, with a scripted robot instead of a policy.
 
-``ProbeTrial`` builds a `handover_sim.trial.Trial` (FR3 + F/T + Franka Hand holding a
+``ProbeTrial`` builds a `handover_sim.trial.loop.Trial` (FR3 + F/T + Franka Hand holding a
 catalogue object, the human hand of a given participant profile) and steps it like the
 trial loop does, but the robot's reference is set by the test (hold still, or probe
 ±1 cm vertically) and the gripper opens when the test says so. Forces are read through
@@ -21,8 +21,8 @@ import numpy as np
 
 from handover_sim.human.behaviours import Range
 from handover_sim.human.population import ParticipantProfile, profiles_to_toml
-from handover_sim.protocol import TrialSettings, TrialSpec
-from handover_sim.trial import Trial
+from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.loop import Trial
 
 #: Light, medium, heavy catalogue objects (the paper names the toothbrush and the bleach).
 WEIGHTS = {"light": "toothbrush", "medium": "potted_meat_can", "heavy": "bleach_cleanser"}

@@ -189,7 +189,7 @@ def test_contact_force_sign_on_object():
 
 def test_attaches_to_the_robot_scene_without_conflicts(pilot):
     """Integration: the hand joins ``assets/scene.xml`` (robot, table, floor) by attach."""
-    scene = pytest.importorskip("handover_sim.scene")
+    scene = pytest.importorskip("handover_sim.robot.scene")
     try:
         spec = scene.scene_spec()
     except Exception as err:  # the robot scene is built in parallel

@@ -195,7 +195,7 @@ def test_invalid_toml_and_missing_file_raise_config_error(write_toml, tmp_path):
 def test_mug_is_presented_with_its_handle_toward_the_person():
     """grasp.yaw_deg turns object and gripper together: the mug's handle (object −x)
     faces the person (world +x), and the gripper still closes across the object's x."""
-    from handover_sim.scene import grasp_rotations
+    from handover_sim.robot.scene import grasp_rotations
 
     mug = load_catalog()["mug"]
     assert mug.grasp.yaw_deg == 90.0

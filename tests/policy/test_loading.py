@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handover_sim.controller_config import ControllerConfig, pilot_tuned
+from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.errors import ConfigError
 from handover_sim.paths import policy_file
 from handover_sim.policy import (
@@ -23,7 +23,7 @@ from handover_sim.policy import (
     register,
 )
 from handover_sim.policy import registry
-from handover_sim.policy.force_thr import ForceThrConfig
+from handover_sim.policy.baselines.force_thr import ForceThrConfig
 
 
 def test_builtins_registered_explicitly():

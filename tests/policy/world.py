@@ -1,5 +1,5 @@
 """A MuJoCo-free synthetic world for policy tests: the controller's own closed loop
-(``handover_sim.closed_loop``) plus a scripted human force, observed with fixed-seed noise."""
+(``handover_sim.robot.closed_loop``) plus a scripted human force, observed with fixed-seed noise."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from typing import Callable
 
 import numpy as np
 
-from handover_sim.closed_loop import LoopGains, closed_loop_step
-from handover_sim.observation import Action, Observation
-from handover_sim.policy.base import Policy
+from handover_sim.robot.closed_loop import LoopGains, closed_loop_step
+from handover_sim.sensing.observation import Action, Observation
+from handover_sim.policy.interface import Policy
 
 LAMBDA = np.diag([3.0, 3.0, 3.0])  # operational mass (kg)
 Q0 = np.array([0.5, 0.0, 0.30])

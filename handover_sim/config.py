@@ -1,0 +1,146 @@
+"""The one config layer: one TOML reader, and TOML table → frozen dataclass with
+errors that name the file, the entry and the field with its allowed values.
+
+Field types come from the dataclass annotations: ``float`` (ints accepted, finite),
+``int``, ``bool``, ``str``, ``Literal[...]``, ``tuple[float, ...]``, ``X | None``, and
+nested dataclasses (a sub-table, built the same way; a dataclass may offer
+``from_mapping(data, file=...)`` to build itself, e.g. to merge with tuned defaults).
+Every content reader (objects, participants, behaviours, policies, experiments) reads
+its files with `read_toml` and raises `ConfigError` for bad input.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any, Literal, Mapping, TypeVar
+
+from handover_sim.errors import ConfigError
+
+__all__ = ["build_config", "check", "read_toml", "relocate"]
+
+T = TypeVar("T")
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing, unreadable or malformed file raises ``ConfigError``
+    naming it."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("file not found", file=path) from None
+    except IsADirectoryError:
+        raise ConfigError("is a folder, not a TOML file", file=path) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"invalid TOML: {err}", file=path) from None
+    except UnicodeDecodeError:
+        raise ConfigError("invalid TOML: not UTF-8 text", file=path) from None
+    except OSError as err:
+        raise ConfigError(f"cannot read: {err.strerror}", file=path) from None
+
+
+def check(condition: bool, field: str, message: str) -> None:
+    """Raise ``ConfigError`` on ``field`` unless ``condition`` (for ``__post_init__``)."""
+    if not condition:
+        raise ConfigError(message, field=field)
+
+
+def relocate(err: ConfigError, *, file: str | Path | None = None, entry: str | None = None,
+             prefix: str = "") -> ConfigError:
+    """The same error, located in `file` / `entry`, its field under `prefix`."""
+    field = err.field
+    if prefix:
+        field = f"{prefix}.{field}" if field else prefix
+    return ConfigError(err.message, file=err.file or file, entry=err.entry or entry, field=field)
+
+
+def build_config(cls: type[T], data: Mapping[str, Any], *, file: str | Path | None = None,
+                 entry: str | None = None, prefix: str = "") -> T:
+    """Instantiate the frozen dataclass ``cls`` from a TOML table.
+
+    Unknown fields, wrong types and the dataclass's own validation all raise
+    ``ConfigError`` with ``file``, ``entry`` and the offending field (dotted under
+    ``prefix`` for nested tables).
+    """
+    def at(name: str) -> str:
+        return f"{prefix}.{name}" if prefix else name
+
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"expected a table, got {data!r} ({type(data).__name__})", file=file, entry=entry,
+                          field=prefix or None)
+    hints = typing.get_type_hints(cls)
+    known = {f.name for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(known)}", file=file, entry=entry,
+                          field=at(unknown[0]))
+    kwargs = {name: _coerce(value, hints[name], at(name), file=file, entry=entry) for name, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise relocate(err, file=file, entry=entry, prefix=prefix) from None
+    except TypeError as err:  # a missing required field
+        raise ConfigError(str(err).split("__init__() ", 1)[-1], file=file, entry=entry, field=prefix or None) from None
+
+
+def _coerce(value: Any, hint: Any, name: str, *, file, entry) -> Any:
+    def bad(expected: str) -> ConfigError:
+        return ConfigError(f"expected {expected}, got {value!r} ({type(value).__name__})", file=file, entry=entry,
+                           field=name)
+
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1:
+            return _coerce(value, args[0], name, file=file, entry=entry)
+        raise TypeError(f"unsupported config field type {hint!r} for {name!r}")  # a programming error
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, Mapping):
+            raise bad(f"a [{name}] table")
+        if hasattr(hint, "from_mapping"):
+            try:
+                return hint.from_mapping(value, file=None if file is None else str(file))
+            except ConfigError as err:
+                raise relocate(err, file=file, entry=entry) from None
+        return build_config(hint, value, file=file, entry=entry, prefix=name)
+    if origin is Literal:
+        allowed = typing.get_args(hint)
+        if isinstance(value, bool) or value not in allowed:
+            raise ConfigError(f"expected one of {list(allowed)}, got {value!r}", file=file, entry=entry, field=name)
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad("an integer")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise bad("a finite number")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, (list, tuple)):
+            raise bad("a list")
+        if len(args) == 2 and args[1] is Ellipsis:
+            element, length = args[0], None
+        else:
+            element, length = args[0], len(args)
+        if length is not None and len(value) != length:
+            raise bad(f"a list of {length} values")
+        return tuple(_coerce(v, element, name, file=file, entry=entry) for v in value)
+    if hint is Any:
+        return value
+    raise TypeError(f"unsupported config field type {hint!r} for {name!r}")  # a programming error

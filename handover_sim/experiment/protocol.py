@@ -1,0 +1,298 @@
+"""Experiment definitions (experiments/*.toml) and the trial plan they expand to.
+
+The paper's design: each participant meets `objects_per_participant` objects, each
+object meets exactly `participants_per_object` participants; every participant runs
+every method on their objects, in method blocks; object and method order randomised.
+One master seed determines the design; each trial's seed comes from
+`np.random.SeedSequence(master_seed, spawn_key=…)` keyed by the trial's identity, so a
+result never depends on worker count or execution order.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from handover_sim import paths
+from handover_sim.config import read_toml
+from handover_sim.errors import ConfigError
+from handover_sim.robot.start_pose import StartPoseRange
+
+#: Spawn-key tags separating the design draw from per-trial draws.
+_DESIGN_TAG = 0
+_TRIAL_TAG = 1
+_MAX_DESIGN_ATTEMPTS = 1000
+
+
+def stable_id(text: str) -> int:
+    """A process-independent integer for a name (Python's hash() is salted)."""
+    return zlib.crc32(text.encode("utf-8"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialSettings:
+    """How each trial runs (shared by all trials of an experiment)."""
+
+    #: Hard cap on a trial's simulated time after the start (s).
+    max_duration_s: float = 45.0
+    #: Simulated time after the release before the outcome is judged (s); DESIGN: 1 s.
+    settle_after_release_s: float = 1.0
+    #: Robot start-pose box (TCP, robot base frame).
+    start_pose: StartPoseRange = field(default_factory=StartPoseRange)
+    #: The robot's operational range: r_d is kept in this box around the start-pose
+    #: centre (half extents, m). The paper guided participants back by voice when
+    #: their hand left the robot's operational range; the robot itself never leaves it.
+    workspace_half_extent_m: tuple[float, float, float] = (0.15, 0.20, 0.15)
+
+    def __post_init__(self) -> None:
+        if len(self.workspace_half_extent_m) != 3 or not all(h > 0 for h in self.workspace_half_extent_m):
+            raise ConfigError("needs 3 positive half extents (m)", field="trial.workspace_half_extent_m")
+        for name in ("max_duration_s", "settle_after_release_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"must be a positive number of seconds, got {value!r}", field=f"trial.{name}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrialSpec:
+    """One trial: who, what, with which method, and its seed."""
+
+    #: Unique within an experiment: "<participant>/<object>/<method>".
+    trial_id: str
+    experiment: str
+    participant: str
+    #: Population the participant comes from: "study", "pilot" or a file path.
+    population: str
+    object: str
+    method: str
+    #: Position in the participant's session (0-based, across method blocks).
+    session_order: int
+    #: Global position in the plan (0-based); results are sorted by it.
+    plan_index: int
+    seed: int
+    #: Force one behaviour for the whole trial (testing); None = the profile's mix.
+    behaviour: str | None = None
+    settings: TrialSettings = field(default_factory=TrialSettings)
+
+    def to_row(self) -> dict[str, Any]:
+        """Flat columns for the results table."""
+        row = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "settings"}
+        row["behaviour_override"] = row.pop("behaviour")
+        return row
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExperimentConfig:
+    """A protocol: participants × objects × methods, with a master seed."""
+
+    name: str
+    #: "study", "pilot" or a path to a participants file.
+    population: str
+    #: Participant ids, or empty for every participant of the population.
+    participants: tuple[str, ...] = ()
+    #: Object names/paths, or empty for the whole catalogue.
+    objects: tuple[str, ...] = ()
+    objects_per_participant: int
+    participants_per_object: int
+    methods: tuple[str, ...]
+    master_seed: int
+    behaviour: str | None = None
+    trial: TrialSettings = field(default_factory=TrialSettings)
+    #: The file it was loaded from (for error messages and the run folder).
+    source: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data.pop("source")
+        return data
+
+
+def experiment_path(name_or_path: str | Path) -> Path:
+    """`experiments/<name>.toml` for a bare name, else the path itself."""
+    text = str(name_or_path)
+    if text.endswith(".toml") or "/" in text:
+        return Path(text)
+    return paths.EXPERIMENTS / f"{text}.toml"
+
+
+def _names(value: Any, *, file: Path, field_name: str) -> tuple[str, ...]:
+    if value == "all":
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ConfigError('must be "all" or a list of names', file=file, field=field_name)
+    if len(set(value)) != len(value):
+        raise ConfigError("lists a name twice", file=file, field=field_name)
+    return tuple(value)
+
+
+def _positive_int(data: dict[str, Any], key: str, *, file: Path) -> int:
+    value = data.get(key)
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ConfigError(f"must be a positive integer, got {value!r}", file=file, field=key)
+    return value
+
+
+_KEYS = {"name", "population", "participants", "objects", "objects_per_participant",
+         "participants_per_object", "methods", "master_seed", "behaviour", "trial"}
+_TRIAL_KEYS = {"max_duration_s", "settle_after_release_s", "start_pose", "workspace_half_extent_m"}
+
+
+def load_experiment(name_or_path: str | Path) -> ExperimentConfig:
+    """Parse and validate an experiment file (names resolved later by `validate`)."""
+    file = experiment_path(name_or_path)
+    if not file.is_file():
+        known = ", ".join(sorted(p.stem for p in paths.EXPERIMENTS.glob("*.toml")))
+        raise ConfigError(f"experiment file not found (known experiments: {known})", file=file)
+    data = read_toml(file)
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(_KEYS)}", file=file)
+    for key in ("name", "population", "methods", "master_seed"):
+        if key not in data:
+            raise ConfigError("missing field", file=file, field=key)
+    methods = data["methods"]
+    if not isinstance(methods, list) or not methods or not all(isinstance(m, str) for m in methods):
+        raise ConfigError("must be a non-empty list of policy names or paths", file=file, field="methods")
+    if not isinstance(data["master_seed"], int) or data["master_seed"] < 0:
+        raise ConfigError("must be a non-negative integer", file=file, field="master_seed")
+    trial_table = data.get("trial", {})
+    unknown = sorted(set(trial_table) - _TRIAL_KEYS)
+    if unknown:
+        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(_TRIAL_KEYS)}", file=file, field="trial")
+    try:
+        start = trial_table.get("start_pose", {})
+        trial = TrialSettings(
+            **{k: (tuple(v) if isinstance(v, list) else v) for k, v in trial_table.items() if k != "start_pose"},
+            start_pose=StartPoseRange(**{k: tuple(v) for k, v in start.items()}),
+        )
+    except (ConfigError, TypeError) as err:
+        raise ConfigError(str(err), file=file, field=getattr(err, "field", "trial")) from None
+    return ExperimentConfig(
+        name=str(data["name"]),
+        population=str(data["population"]),
+        participants=_names(data.get("participants", "all"), file=file, field_name="participants"),
+        objects=_names(data.get("objects", "all"), file=file, field_name="objects"),
+        objects_per_participant=_positive_int(data, "objects_per_participant", file=file),
+        participants_per_object=_positive_int(data, "participants_per_object", file=file),
+        methods=tuple(methods),
+        master_seed=int(data["master_seed"]),
+        behaviour=data.get("behaviour"),
+        trial=trial,
+        source=str(file),
+    )
+
+
+@dataclass(frozen=True)
+class ResolvedNames:
+    participants: tuple[str, ...]
+    objects: tuple[str, ...]
+    methods: tuple[str, ...]
+
+
+def resolve_names(config: ExperimentConfig) -> ResolvedNames:
+    """Check every participant, object, method and behaviour exists; expand "all"."""
+    from handover_sim.human.behaviours import OVERRIDES
+    from handover_sim.human.population import load_participants
+    from handover_sim.objects import get_object, load_catalog
+    from handover_sim.policy import load_policy
+
+    file = config.source
+    try:
+        people = load_participants(config.population)
+    except ConfigError as err:
+        raise ConfigError(str(err), file=file, field="population") from None
+    participants = config.participants or tuple(people)
+    for pid in participants:
+        if pid not in people:
+            raise ConfigError(f"unknown participant '{pid}' in population '{config.population}'; "
+                              f"known: {', '.join(people)}", file=file, field="participants")
+    objects = config.objects or tuple(load_catalog())
+    for name in objects:
+        try:
+            get_object(name)
+        except ConfigError as err:
+            raise ConfigError(str(err), file=file, field="objects") from None
+    for method in config.methods:
+        try:
+            load_policy(method)
+        except ConfigError as err:
+            raise ConfigError(str(err), file=file, field="methods") from None
+    if config.behaviour is not None and config.behaviour not in OVERRIDES:
+        raise ConfigError(f"unknown behaviour '{config.behaviour}'; known: {', '.join(OVERRIDES)}",
+                          file=file, field="behaviour")
+    return ResolvedNames(participants, objects, config.methods)
+
+
+def assign_objects(
+    participants: tuple[str, ...], objects: tuple[str, ...], *, per_participant: int, per_object: int,
+    rng: np.random.Generator, file: str | None = None,
+) -> dict[str, tuple[str, ...]]:
+    """Objects for each participant so every object meets exactly `per_object`
+    participants and no participant meets an object twice.
+
+    `per_object` random permutations of the objects are laid end to end and cut into
+    chunks of `per_participant`; a draw where a chunk repeats an object is redrawn.
+    """
+    n_p, n_o = len(participants), len(objects)
+    if per_participant > n_o:
+        raise ConfigError(f"{per_participant} objects per participant but only {n_o} objects",
+                          file=file, field="objects_per_participant")
+    if per_object > n_p:
+        raise ConfigError(f"{per_object} participants per object but only {n_p} participants",
+                          file=file, field="participants_per_object")
+    if n_p * per_participant != n_o * per_object:
+        raise ConfigError(
+            f"impossible assignment: {n_p} participants × {per_participant} objects = "
+            f"{n_p * per_participant} ≠ {n_o} objects × {per_object} participants = {n_o * per_object}",
+            file=file, field="objects_per_participant")
+    for _ in range(_MAX_DESIGN_ATTEMPTS):
+        sequence = np.concatenate([rng.permutation(n_o) for _ in range(per_object)])
+        chunks = sequence.reshape(n_p, per_participant)
+        if all(len(set(chunk)) == per_participant for chunk in chunks):
+            order = rng.permutation(n_p)
+            return {participants[i]: tuple(objects[j] for j in chunks[k]) for k, i in enumerate(order)}
+    raise ConfigError("no assignment without repeated objects found", file=file, field="objects_per_participant")
+
+
+def trial_seed(master_seed: int, participant: str, object_name: str, method: str) -> int:
+    """The trial's seed, from its identity alone."""
+    sequence = np.random.SeedSequence(
+        master_seed, spawn_key=(_TRIAL_TAG, stable_id(participant), stable_id(object_name), stable_id(method)))
+    return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[TrialSpec]:
+    """Expand an experiment into its ordered trial list."""
+    names = names or resolve_names(config)
+    rng = np.random.default_rng(np.random.SeedSequence(config.master_seed, spawn_key=(_DESIGN_TAG,)))
+    assignment = assign_objects(
+        names.participants, names.objects, per_participant=config.objects_per_participant,
+        per_object=config.participants_per_object, rng=rng, file=config.source)
+    specs: list[TrialSpec] = []
+    for participant in names.participants:
+        methods = [names.methods[i] for i in rng.permutation(len(names.methods))]
+        order = 0
+        for method in methods:
+            objects = assignment[participant]
+            for j in rng.permutation(len(objects)):
+                obj = objects[j]
+                specs.append(TrialSpec(
+                    trial_id=f"{participant}/{obj}/{method}",
+                    experiment=config.name,
+                    participant=participant,
+                    population=config.population,
+                    object=obj,
+                    method=method,
+                    session_order=order,
+                    plan_index=len(specs),
+                    seed=trial_seed(config.master_seed, participant, obj, method),
+                    behaviour=config.behaviour,
+                    settings=config.trial,
+                ))
+                order += 1
+    return specs

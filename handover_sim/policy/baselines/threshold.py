@@ -1,0 +1,74 @@
+"""Common machinery of the two threshold baselines (paper section "Baselines")."""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import Any
+
+import numpy as np
+
+from handover_sim.sensing.observation import Action, Observation
+from handover_sim.policy.interface import Policy, RateClock
+from handover_sim.config import check
+from handover_sim.policy.reach import ContactHold
+
+__all__ = ["ThresholdPolicy", "check_rates"]
+
+
+def check_rates(cfg: Any) -> None:
+    """Validate ``decision_rate_hz`` and ``release_check_rate_hz`` of a baseline config."""
+    for name in ("decision_rate_hz", "release_check_rate_hz"):
+        value = getattr(cfg, name)
+        check(math.isfinite(value) and 0 < value <= 1000.0, name, f"must be in (0, 1000] Hz, got {value}")
+
+
+class ThresholdPolicy(Policy):
+    """Release when a scalar force signal crosses a threshold; reach and hold with
+    ``ContactHold`` at ``decision_rate_hz``; check the release at ``release_check_rate_hz``."""
+
+    def __init__(self, config: Any | None = None) -> None:
+        super().__init__(config)
+        cfg = self.config
+        self._hold = ContactHold(cfg.contact_threshold_n, cfg.contact_hold)
+        self._decide = RateClock(cfg.decision_rate_hz)
+        self._check = RateClock(cfg.release_check_rate_hz)
+        self._load_n = 0.0
+        self._released = False
+        self._signal = float("nan")
+        self._time_s = float("nan")
+
+    @abc.abstractmethod
+    def release_signal(self, obs: Observation) -> float:
+        """The monitored force (N)."""
+
+    @abc.abstractmethod
+    def fires(self, signal: float) -> bool:
+        """Whether ``signal`` triggers the release."""
+
+    def reset(self, load_n: float, obs: Observation) -> None:
+        self._load_n = float(load_n)
+        self._hold.reset(obs)
+        self._decide.reset()
+        self._check.reset()
+        self._released = False
+        self._signal = float("nan")
+        self._time_s = obs.time_s
+
+    def step(self, obs: Observation) -> Action:
+        self._time_s = obs.time_s
+        if not self._released and self._check.due(obs.time_s):
+            self._signal = self.release_signal(obs)
+            self._released = self.fires(self._signal)
+        if not self._released and self._decide.due(obs.time_s):
+            self._hold.update(obs)
+        return Action(reference_m=self._hold.target.copy(), release=self._released)
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {
+            "time_s": self._time_s,
+            "in_contact": self._hold.in_contact,
+            "released": self._released,
+            "release_signal_n": self._signal,
+            "reference_target_m": np.array(self._hold.target),
+        }

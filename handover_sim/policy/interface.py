@@ -1,0 +1,82 @@
+"""The release-policy interface and the per-component rate clock."""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from handover_sim.robot.controller_config import ControllerConfig
+from handover_sim.sensing.observation import Action, Observation
+
+__all__ = ["Policy", "RateClock", "contact_detected"]
+
+
+class Policy(abc.ABC):
+    """A release policy: watches 1 kHz observations, answers (r_d, release).
+
+    ``step`` is called at every controller step (1 kHz, on simulated time
+    ``obs.time_s``); each component inside runs at its own rate (``RateClock``).
+    ``config`` is the policy's frozen config dataclass; its ``controller`` table is the
+    one the trial gives the robot controller, so a planner and the controller share
+    every number.
+    """
+
+    #: The frozen config dataclass this policy is built from.
+    config_class: ClassVar[type]
+
+    def __init__(self, config: Any | None = None) -> None:
+        self.config = self.config_class() if config is None else config
+        if not isinstance(self.config, self.config_class):
+            raise TypeError(f"{type(self).__name__} needs a {self.config_class.__name__}, got {type(self.config).__name__}")
+
+    @property
+    def controller_config(self) -> ControllerConfig:
+        """The robot controller's parameters for trials run with this policy."""
+        return self.config.controller
+
+    @abc.abstractmethod
+    def reset(self, load_n: float, obs: Observation) -> None:
+        """Start a trial: ``load_n`` is the object load L (N) measured at rest."""
+
+    @abc.abstractmethod
+    def step(self, obs: Observation) -> Action:
+        """One 1 kHz step: the reference target r_d and whether to open the gripper."""
+
+    @abc.abstractmethod
+    def diagnostics(self) -> dict[str, Any]:
+        """The latest internal state (small, for recorders); values are not copied on later steps."""
+
+
+class RateClock:
+    """Fires once per period of ``rate_hz`` on simulated time, first at the first call.
+
+    Periods are counted as floor(t · rate) so 1 kHz steps at t = k · 1 ms fire a 200 Hz
+    component exactly every 5th step, free of accumulated rounding.
+    """
+
+    __slots__ = ("rate_hz", "_last")
+
+    def __init__(self, rate_hz: float) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate must be positive, got {rate_hz!r}")
+        self.rate_hz = float(rate_hz)
+        self._last: int | None = None
+
+    def reset(self) -> None:
+        self._last = None
+
+    def due(self, time_s: float) -> bool:
+        tick = math.floor(time_s * self.rate_hz + 1e-6)
+        if self._last is None or tick > self._last:
+            self._last = tick
+            return True
+        return False
+
+
+def contact_detected(force_n: np.ndarray, threshold_n: float) -> bool:
+    """Paper: the human touches the object when ‖f‖ ≥ 0.5 N."""
+    f = force_n
+    return math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]) >= threshold_n

@@ -1,0 +1,70 @@
+"""The report from a results table: t intervals, outcome counts, times, JSON keys."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from handover_sim.cli import main
+from handover_sim.experiment.report import summarise, t_interval
+from handover_sim.experiment.store import RunFolder
+
+
+def _table():
+    rows = []
+    rng = np.random.default_rng(0)
+    for p in range(4):
+        for i in range(10):
+            for method, p_success in (("active_sensing", 0.9), ("force_thr", 0.5)):
+                success = rng.random() < p_success
+                rows.append({
+                    "trial_id": f"P{p}/o{i}/{method}", "plan_index": len(rows), "participant": f"P{p}",
+                    "object": f"o{i}", "method": method, "weight_class": "light" if i < 5 else "heavy",
+                    "first_behaviour": "firm_grasp", "outcome": "success" if success else "premature_release",
+                    "reason": "", "behaviours": "reach>firm_grasp", "first_contact_time_s": 1.0,
+                    "release_time_s": 1.0 + (3.0 if method == "active_sensing" else 0.2) + 0.01 * i,
+                    "handover_time_s": (3.0 if method == "active_sensing" else 0.2) + 0.01 * i,
+                    "peak_lateral_force_n": 1.0, "peak_force_n": 2.0,
+                })
+    return pd.DataFrame(rows)
+
+
+def test_t_interval_matches_scipy():
+    rates = np.array([1.0, 0.9, 0.8, 1.0, 0.7])
+    lo, hi = t_interval(rates)
+    ref = stats.t.interval(0.95, len(rates) - 1, loc=rates.mean(), scale=stats.sem(rates))
+    assert (lo, hi) == pytest.approx((ref[0], min(1.0, ref[1])))
+
+
+def test_summary_rates_counts_and_times():
+    table = _table()
+    summary = summarise(table)
+    m = summary["methods"]["active_sensing"]
+    per = table[table.method == "active_sensing"].groupby("participant")["outcome"].apply(
+        lambda s: (s == "success").mean())
+    assert m["success_rate"] == pytest.approx(per.mean())
+    assert m["ci95"] == pytest.approx(list(t_interval(per.to_numpy())))
+    assert m["n"] == 40 and sum(m["outcomes"].values()) == 40
+    assert m["handover_time_s"]["median"] == pytest.approx(3.045)
+    assert set(summary["breakdown"]["weight_class"]) == {"light", "heavy"}
+
+
+def test_report_command_writes_files_and_json_keys(tmp_path, capsys):
+    folder = RunFolder(tmp_path / "run")
+    folder.prepare(resume=False)
+    folder.append(_table().to_dict("records"))
+    assert main(["report", str(folder.directory), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for method in ("active_sensing", "force_thr"):
+        entry = data["methods"][method]
+        assert set(entry) >= {"success_rate", "ci95", "n", "outcomes", "handover_time_s"}
+        assert "median" in entry["handover_time_s"]
+    for name in ("report.md", "report.json", "success_rates.png"):
+        assert (folder.directory / name).stat().st_size > 0
+
+
+def test_report_on_missing_folder_is_a_clear_error(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "nope")]) == 2
+    assert "run folder not found" in capsys.readouterr().err
