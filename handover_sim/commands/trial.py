@@ -43,7 +43,7 @@ def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from handover_sim.human.behaviours import OVERRIDES
-    from handover_sim.human.population import get_participant
+    from handover_sim.human.profile import get_participant
     from handover_sim.objects import get_object
     from handover_sim.policy import load_policy
     from handover_sim.experiment.protocol import TrialSettings, TrialSpec

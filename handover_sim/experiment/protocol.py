@@ -197,7 +197,7 @@ class ResolvedNames:
 def resolve_names(config: ExperimentConfig) -> ResolvedNames:
     """Check every participant, object, method and behaviour exists; expand "all"."""
     from handover_sim.human.behaviours import OVERRIDES
-    from handover_sim.human.population import load_participants
+    from handover_sim.human.profile import load_participants
     from handover_sim.objects import get_object, load_catalog
     from handover_sim.policy import load_policy
 

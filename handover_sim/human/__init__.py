@@ -1,5 +1,8 @@
-"""The synthetic human receiver (DESIGN.md §5): hand model, behaviours, participants,
-ground-truth labels.
+"""The synthetic human receiver (DESIGN.md §5): hand model (``hand_model``, ``hand``),
+behaviour primitives (``primitives/``, one file each, one registry), the agent that
+sequences them (``agent`` with ``plan``, ``aim``, ``motion``, ``forces``), the behaviour
+library (``behaviours``), participants (``profile``) and the population model they are
+drawn from (``population``), ground-truth labels (``labels``).
 
 Run-time loop (driven by the trial runner)::
 
@@ -11,17 +14,25 @@ Run-time loop (driven by the trial runner)::
     each step:  hand.apply(agent.step(data.time, hand.sense("object", data.time)))
 """
 
-from handover_sim.human.agent import HumanAgent, ObjectFacts, TrialDraw
-from handover_sim.human.behaviours import BEHAVIOURS, OVERRIDES, BehaviourLibrary, Range, load_behaviours
-from handover_sim.human.hand import HandCommand, HandContact, HandParams, HumanHand, HumanSense, add_human_hand
+from handover_sim.human.agent import HumanAgent
+from handover_sim.human.behaviours import BehaviourLibrary, load_behaviours
+from handover_sim.human.hand import HandCommand, HandContact, HumanHand, HumanSense
+from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspDetails, FirmGraspLabeler, is_firm_grasp_ground_truth
-from handover_sim.human.population import (
-    ParticipantProfile,
-    draw_participants,
-    get_participant,
-    load_participants,
-    load_population,
-)
+from handover_sim.human.plan import ObjectFacts, TrialDraw
+from handover_sim.human.population import draw_participants, load_population
+import handover_sim.human.primitives as primitives
+from handover_sim.human.primitives import Primitive, register, unregister
+from handover_sim.human.profile import ParticipantProfile, get_participant, load_participants
+from handover_sim.human.range import Range
+
+
+def __getattr__(name: str):
+    # The behaviour names follow the primitive registry (a primitive may be registered later).
+    if name in ("BEHAVIOURS", "OVERRIDES"):
+        return getattr(primitives, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BEHAVIOURS",
@@ -38,6 +49,7 @@ __all__ = [
     "HumanSense",
     "ObjectFacts",
     "ParticipantProfile",
+    "Primitive",
     "Range",
     "TrialDraw",
     "add_human_hand",
@@ -47,4 +59,6 @@ __all__ = [
     "load_behaviours",
     "load_participants",
     "load_population",
+    "register",
+    "unregister",
 ]

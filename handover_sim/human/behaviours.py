@@ -1,162 +1,53 @@
-"""Behaviour primitives of the synthetic human receiver, as data (DESIGN.md §5).
+"""The behaviour library of the synthetic human receiver, as data (DESIGN.md §5).
 
-``scenarios/behaviours.toml`` is the *library*: for every primitive the bounds of its
-parameters, plus the agent's fixed constants. A participant profile
-(:mod:`handover_sim.human.population`) gives its own sub-range of every parameter with
-the same dataclasses, and each trial draws one value per parameter from the person's
-range (uniformly), so ``Range`` is the one value type of both files.
+``scenarios/behaviours.toml`` is the *library*: for every primitive (registered in
+`handover_sim.human.primitives`, one file each with its parameters dataclass) the
+bounds of its parameters, plus the arm's bounds and the agent's fixed constants. A
+participant profile (`handover_sim.human.profile`) gives its own sub-range of every
+parameter with the same dataclasses, and each trial draws one value per parameter from
+the person's range (uniformly), so `Range` is the one value type of both files.
 
-Primitive names (``BEHAVIOURS``): ``reach``, ``firm_grasp``, ``touch_from_below``,
-``lateral_push``, ``upward_pull``, ``hold``, ``give_up``. The four that can be forced for
-a whole trial (``HumanAgent(..., behaviour=NAME)``) are ``OVERRIDES``.
+Schema::
+
+    [arm]                     stiffness_n_per_m, damping_ratio, rot_stiffness_nm_per_rad: [lo, hi]
+    [agent]                   AgentConstants below: one number ≥ 0 each
+    [<primitive>]             one [lo, hi] (or a bare number v = [v, v]) per field of its
+                              Params (reach, firm_grasp, … in handover_sim/human/primitives/)
+
+Primitive names (``BEHAVIOURS``) and the ones that can be forced for a whole trial
+(``HumanAgent(..., behaviour=NAME)``, ``OVERRIDES``) come from the registry.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
-from typing import Any, Literal, TypeVar
-
-import numpy as np
+from typing import Any, Mapping, TypeVar
 
 from handover_sim import paths
-from handover_sim.config import read_toml
+from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
+import handover_sim.human.primitives as _registry
+from handover_sim.human.primitives import param_sections
+from handover_sim.human.range import Range
 
-BehaviourName = Literal[
-    "reach", "firm_grasp", "touch_from_below", "lateral_push", "upward_pull", "hold", "give_up"
-]
-BEHAVIOURS: tuple[str, ...] = (
-    "reach",
-    "firm_grasp",
-    "touch_from_below",
-    "lateral_push",
-    "upward_pull",
-    "hold",
-    "give_up",
-)
-#: Behaviours a trial can be restricted to (``behaviour=NAME``).
-OVERRIDES: tuple[str, ...] = ("firm_grasp", "touch_from_below", "lateral_push", "upward_pull")
+__all__ = ["BEHAVIOURS", "OVERRIDES", "AgentConstants", "ArmBounds", "BehaviourLibrary", "Range",
+           "behaviours_file", "load_behaviours", "param_sections"]
+
+
+def __getattr__(name: str):
+    # BEHAVIOURS, OVERRIDES and PARAM_SECTIONS follow the primitive registry.
+    if name in ("BEHAVIOURS", "OVERRIDES"):
+        return getattr(_registry, name)
+    if name == "PARAM_SECTIONS":
+        return param_sections()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def behaviours_file() -> Path:
     """The project's behaviour library."""
     return paths.SCENARIOS / "behaviours.toml"
-
-
-@dataclass(frozen=True, kw_only=True)
-class Range:
-    """A closed interval [lo, hi] of one parameter (its unit is in the field name)."""
-
-    lo: float
-    hi: float
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.lo) and math.isfinite(self.hi)) or self.lo > self.hi:
-            raise ConfigError(f"invalid range [{self.lo}, {self.hi}] (need finite lo ≤ hi)")
-
-    def draw(self, rng: np.random.Generator) -> float:
-        """One uniform draw (consumes one number from ``rng`` even when lo == hi)."""
-        u = rng.random()
-        return self.lo + (self.hi - self.lo) * u
-
-    def contains(self, other: "Range") -> bool:
-        return self.lo <= other.lo and other.hi <= self.hi
-
-    def as_list(self) -> list[float]:
-        return [self.lo, self.hi]
-
-
-@dataclass(frozen=True, kw_only=True)
-class ReachParams:
-    """Blindfolded reach toward the announced object location, corrected by touch."""
-
-    #: Per-axis standard deviation of the aim error (m).
-    error_sigma_m: Range
-    #: Speed of the transport movement to the pre-grasp pose (m/s).
-    speed_m_per_s: Range
-    #: Speed of the final approach and of groping (m/s).
-    approach_speed_m_per_s: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class FirmGraspParams:
-    """Close thumb against fingers with a grip that follows the load, then hold still."""
-
-    #: Grip force per side over the slip limit W / (2 µ) (dimensionless).
-    grip_load_ratio: Range
-    #: Free closing speed of the pads before they touch (m/s).
-    grip_speed_m_per_s: Range
-    #: Ramp from touch to the full grip (s).
-    squeeze_time_s: Range
-    #: Still time after the grip is formed, before the next behaviour (s).
-    dwell_s: Range
-    #: Pre-shaped gap between each pad and the object's side while reaching (m).
-    aperture_margin_m: Range
-    #: Delay from the first touch of the object to the fingers starting to close (s).
-    reaction_s: Range
-    #: Damping ratio of the arm while it holds the object in a grip (co-contraction),
-    #: replacing the relaxed ``arm.damping_ratio`` (dimensionless).
-    hold_damping_ratio: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class TouchFromBelowParams:
-    """Palm up under the object, pushing up with a small preload."""
-
-    #: Upward preload once in contact (N).
-    preload_n: Range
-    #: Time spent touching before moving on (s).
-    duration_s: Range
-    #: Palm tilt from level, raising its edge toward the person (rad): the object's
-    #: flat bottom rests on that edge, as on fingertips, not on a level palm.
-    palm_tilt_rad: Range
-    #: Horizontal distance of that edge from the object's axis, toward the person (m).
-    contact_offset_m: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class LateralPushParams:
-    """Flat palm pressing horizontally on the object's side facing the human."""
-
-    #: Horizontal push once in contact (N).
-    force_n: Range
-    #: Time spent pushing before moving on (s).
-    duration_s: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class UpwardPullParams:
-    """After a grasp, move the target up: by ``lift_m`` or to pull with
-    max(``load_ratio`` × L, ``min_force_n``)."""
-
-    #: Pull force as a multiple of the expected object weight L (dimensionless).
-    load_ratio: Range
-    #: Smallest pull force (N): a light object is lifted perceptibly, not by a ratio.
-    min_force_n: Range
-    #: Minimum target lift (m).
-    lift_m: Range
-    #: Time to raise (and later lower) the target (s).
-    rise_time_s: Range
-    #: Time the pull is held before relaxing (s).
-    hold_s: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class HoldParams:
-    """Holding still in a grasp, between pulls."""
-
-    #: Still time before deciding whether to pull (again) (s).
-    dwell_s: Range
-
-
-@dataclass(frozen=True, kw_only=True)
-class GiveUpParams:
-    """Patience: not handed the object by then → the participant requests intervention."""
-
-    #: Time from the trial start to the intervention request (s).
-    patience_s: Range
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,34 +116,61 @@ class AgentConstants:
     #: it; closer touches close at once, moving into the band while closing.
     close_in_place_m: float
 
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check(getattr(self, f.name) >= 0.0, f.name, f"expected a finite number ≥ 0, got {getattr(self, f.name)!r}")
+        check(self.grip_min_n <= self.grip_max_n, "grip_min_n", "grip_min_n > grip_max_n")
+        check(self.weight_estimate_error < 1.0, "weight_estimate_error", "must be < 1")
+
+
+class Sections(Mapping):
+    """An immutable, hashable mapping primitive name → its Params (registry order)."""
+
+    def __init__(self, items: Any = ()) -> None:
+        self._items = dict(items)
+
+    def __getitem__(self, name: str) -> Any:
+        return self._items[name]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._items.items()))
+
+    def __repr__(self) -> str:
+        return f"Sections({self._items!r})"
+
+
+class _Sections:
+    """Attribute access to the per-primitive parameter sections (``x.firm_grasp``)."""
+
+    params: Sections
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name == "params":
+            raise AttributeError(name)
+        try:
+            return self.params[name]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no attribute or primitive section {name!r}") from None
+
 
 @dataclass(frozen=True, kw_only=True)
-class BehaviourLibrary:
-    """The bounds of every primitive's parameters and the agent constants."""
+class BehaviourLibrary(_Sections):
+    """The bounds of every primitive's parameters (``library.firm_grasp`` …, or
+    ``library.params[name]``), the arm's bounds and the agent constants."""
 
     arm: ArmBounds
-    reach: ReachParams
-    firm_grasp: FirmGraspParams
-    touch_from_below: TouchFromBelowParams
-    lateral_push: LateralPushParams
-    upward_pull: UpwardPullParams
-    hold: HoldParams
-    give_up: GiveUpParams
     agent: AgentConstants
+    #: Primitive name → its Params with the allowed bounds, in registry order.
+    params: Sections
     #: The file this library was loaded from.
     source: str = ""
 
-
-#: Primitive section → its parameter dataclass (sections of both file kinds).
-PARAM_SECTIONS: dict[str, type] = {
-    "reach": ReachParams,
-    "firm_grasp": FirmGraspParams,
-    "touch_from_below": TouchFromBelowParams,
-    "lateral_push": LateralPushParams,
-    "upward_pull": UpwardPullParams,
-    "hold": HoldParams,
-    "give_up": GiveUpParams,
-}
 
 T = TypeVar("T")
 
@@ -293,18 +211,46 @@ def table_fields(cls: type, table: Any, *, file: str, entry: str | None, section
     return names
 
 
+def require_keys(cls: type, table: Any, *, file: str, entry: str | None, section: str) -> None:
+    """``table`` is a table with only ``cls``'s fields and every required one
+    (``build_config`` then converts it; this names a missing field exactly)."""
+    table_fields(cls, table, file=file, entry=entry, section=section)
+    for f in fields(cls):
+        if f.name not in table and f.default is MISSING and f.default_factory is MISSING:
+            raise ConfigError("missing", file=file, entry=entry, field=f"{section}.{f.name}")
+
+
+def section_optional(cls: type) -> bool:
+    """A section may be left out when every field of its dataclass has a default."""
+    return all(f.default is not MISSING or f.default_factory is not MISSING for f in fields(cls))
+
+
 def parse_section(cls: type[T], table: Any, *, file: str, entry: str | None, section: str) -> T:
     """Build the dataclass ``cls`` whose fields are all ``Range`` from a TOML table."""
-    names = table_fields(cls, table, file=file, entry=entry, section=section)
+    require_keys(cls, table, file=file, entry=entry, section=section)
     values = {}
-    for name in names:
-        key = f"{section}.{name}"
+    for name in (f.name for f in fields(cls)):
         if name not in table:
-            raise ConfigError("missing", file=file, entry=entry, field=key)
+            continue  # a field with a default
+        key = f"{section}.{name}"
         values[name] = parse_range(table[name], file=file, entry=entry, field=key)
         if values[name].lo < 0.0:
             raise ConfigError(f"must be ≥ 0, got {table[name]!r}", file=file, entry=entry, field=key)
     return cls(**values)
+
+
+def parse_sections(data: dict[str, Any], *, file: str, entry: str | None) -> Sections:
+    """Every registered primitive's section of ``data`` (a library or a profile table),
+    in registry order; an optional section left out takes its defaults."""
+    out = {}
+    for name, cls in param_sections().items():
+        if name not in data:
+            if not section_optional(cls):
+                raise ConfigError("missing section", file=file, entry=entry, field=name)
+            out[name] = cls()
+            continue
+        out[name] = parse_section(cls, data[name], file=file, entry=entry, section=name)
+    return Sections(out)
 
 
 def check_within(params: Any, bounds: Any, *, file: str, entry: str | None, section: str, bounds_file: str) -> None:
@@ -320,40 +266,23 @@ def check_within(params: Any, bounds: Any, *, file: str, entry: str | None, sect
             )
 
 
-def _parse_constants(table: Any, *, file: str) -> AgentConstants:
-    names = table_fields(AgentConstants, table, file=file, entry=None, section="agent")
-    values = {}
-    for name in names:
-        if name not in table:
-            raise ConfigError("missing", file=file, field=f"agent.{name}")
-        v = table[name]
-        if not _is_number(v) or not math.isfinite(v) or v < 0:
-            raise ConfigError(f"expected a finite number ≥ 0, got {v!r}", file=file, field=f"agent.{name}")
-        values[name] = float(v)
-    if values["grip_min_n"] > values["grip_max_n"]:
-        raise ConfigError("grip_min_n > grip_max_n", file=file, field="agent.grip_min_n")
-    if values["weight_estimate_error"] >= 1.0:
-        raise ConfigError("must be < 1", file=file, field="agent.weight_estimate_error")
-    return AgentConstants(**values)
-
-
 def load_behaviours(path: str | Path | None = None) -> BehaviourLibrary:
     """Load the behaviour library (default ``scenarios/behaviours.toml``)."""
     path = Path(path) if path is not None else behaviours_file()
     file = str(path)
     data = read_toml(path)
-    expected = {"arm", "agent", *PARAM_SECTIONS}
+    sections = param_sections()
+    expected = {"arm", "agent", *sections}
     unknown = sorted(set(data) - expected)
     if unknown:
         raise ConfigError(f"unknown section(s) {unknown}; allowed: {sorted(expected)}", file=file, field=unknown[0])
-    for section in sorted(expected):
+    for section in sorted({"arm", "agent"} | {n for n, c in sections.items() if not section_optional(c)}):
         if section not in data:
             raise ConfigError("missing section", file=file, field=section)
-    sections = {
-        name: parse_section(cls, data[name], file=file, entry=None, section=name) for name, cls in PARAM_SECTIONS.items()
-    }
+    params = parse_sections(data, file=file, entry=None)
     arm = parse_section(ArmBounds, data["arm"], file=file, entry=None, section="arm")
     if arm.stiffness_n_per_m.lo <= 0 or arm.rot_stiffness_nm_per_rad.lo <= 0 or arm.damping_ratio.lo <= 0:
         raise ConfigError("arm stiffness and damping bounds must be > 0", file=file, field="arm")
-    return BehaviourLibrary(arm=arm, agent=_parse_constants(data["agent"], file=file), source=file, **sections)
-
+    require_keys(AgentConstants, data["agent"], file=file, entry=None, section="agent")
+    agent = build_config(AgentConstants, data["agent"], file=file, prefix="agent")
+    return BehaviourLibrary(arm=arm, agent=agent, params=params, source=file)

@@ -1,246 +1,86 @@
-"""Participants: explicit per-person profiles, and the population model they are drawn from.
+"""The population model participants are drawn from, and the profile files it writes.
 
 ``scenarios/population.toml`` is the population model (distributions of behaviour
 tendencies and parameters); ``handover-sim participants draw`` samples it with a seed
-into an explicit profile file (``scenarios/pilot.toml``, ``scenarios/study.toml``) that
-is committed, so a participant is a fixed, readable set of numbers:
+into an explicit profile file (`handover_sim.human.profile`: ``scenarios/pilot.toml``,
+``scenarios/study.toml``) that is committed. Schema (also in the file's header)::
 
-    [P01]                          exploration_style, pull_style (labels, informative)
-    [P01.arm]                      stiffness_n_per_m, damping_ratio, rot_stiffness_nm_per_rad
-    [P01.placement]                shoulder_offset_m (from the handover point), rest_offset_m
-    [P01.tendencies]               p_touch_from_below, p_lateral_push, p_explore_again, p_pull
-    [P01.reach] … [P01.give_up]    one [lo, hi] range per primitive parameter
+    [arm]                  one distribution per ArmParams field
+    [placement]            shoulder_offset_m: three distributions (x, y, z), from the
+                           handover point; rest_offset_m: fixed [x, y, z] from the shoulder
+    [[exploration_style]]  name, weight, p_touch_from_below, p_lateral_push, p_explore_again
+    [[pull_style]]         name, weight, p_pull, and optional overrides "section.field" of
+                           a parameter's centre distribution
+    [<primitive>]          per parameter {centre = <distribution>, half_width = <number>}
+    distribution           {dist = "uniform", low, high} | {dist = "normal", mean, sd,
+                           low, high} (truncated to [low, high]) | {dist = "fixed", value}
 
-Population model sampling (``draw_participants``): exploration and pull styles are
-assigned by quota (largest remainder of count × weight, then shuffled) so that even a
-4-person pilot contains the different kinds of people; within a style, every number is
-drawn independently from its distribution. A parameter's person range is
-``centre ± half_width`` (centre drawn per person), clipped into the library bounds.
+Every distribution must stay inside its parameter's allowed values (the arm and the
+centres inside the behaviour library's bounds, probabilities in [0, 1], the shoulder on
+the +x side within `MAX_SHOULDER_DISTANCE_M`): a model that could draw anything else is
+refused at load, nothing is clipped at draw time.
+
+Sampling (``draw_participants``): exploration and pull styles are assigned by quota
+(largest remainder of count × weight, then shuffled) so that even a 4-person pilot
+contains the different kinds of people; within a style, every number is drawn
+independently from its distribution. A parameter's person range is
+``centre ± half_width`` (centre drawn per person), its edges clipped into the library
+bounds (a person near a bound has a narrower range).
 """
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from handover_sim import paths
-from handover_sim.config import read_toml
+from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
-from handover_sim.human.behaviours import (
-    PARAM_SECTIONS,
-    BehaviourLibrary,
-    FirmGraspParams,
-    GiveUpParams,
-    HoldParams,
-    LateralPushParams,
-    Range,
-    ReachParams,
-    TouchFromBelowParams,
-    UpwardPullParams,
-    check_within,
-    load_behaviours,
-    table_fields,
-    parse_section,
+from handover_sim.human.behaviours import BehaviourLibrary, Sections, load_behaviours, param_sections, section_optional
+from handover_sim.human.profile import (
+    MAX_SHOULDER_DISTANCE_M,
+    PARTICIPANT_ID,
+    ArmParams,
+    ParticipantProfile,
+    Placement,
+    Tendencies,
 )
+from handover_sim.human.range import Range
 
-#: Names of the committed participant files under ``scenarios/``.
-POPULATIONS: tuple[str, ...] = ("pilot", "study")
-
-
-@dataclass(frozen=True, kw_only=True)
-class ArmParams:
-    """A participant's arm impedance."""
-
-    #: Translational stiffness K_h (N/m).
-    stiffness_n_per_m: float
-    #: Damping over critical (dimensionless).
-    damping_ratio: float
-    #: Wrist stiffness (N·m/rad).
-    rot_stiffness_nm_per_rad: float
+_NEEDS = {"uniform": ("low", "high"), "normal": ("mean", "sd", "low", "high"), "fixed": ("value",)}
 
 
 @dataclass(frozen=True, kw_only=True)
-class Placement:
-    """Where the participant sits/stands, relative to the handover point (world axes)."""
+class Dist:
+    """One distribution of the population model."""
 
-    #: Shoulder (arm base) minus the handover point (m); the robot is on the −x side.
-    shoulder_offset_m: tuple[float, float, float]
-    #: Hand rest position minus the shoulder (m).
-    rest_offset_m: tuple[float, float, float]
+    dist: Literal["uniform", "normal", "fixed"]
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    sd: float | None = None
+    value: float | None = None
 
+    def __post_init__(self) -> None:
+        need = _NEEDS[self.dist]
+        for key in need:
+            check(getattr(self, key) is not None, key, f"distribution '{self.dist}' needs a finite number '{key}'")
+        extra = [f.name for f in fields(self) if f.name != "dist" and f.name not in need and getattr(self, f.name) is not None]
+        check(not extra, extra[0] if extra else "dist", f"unknown key(s) {extra} for dist '{self.dist}'; "
+                                                       f"allowed: {['dist', *need]}")
+        if "low" in need:
+            check(self.low <= self.high, "low", f"low {self.low} > high {self.high}")
+        if self.dist == "normal":
+            check(self.sd >= 0.0, "sd", f"sd must be ≥ 0, got {self.sd}")
 
-@dataclass(frozen=True, kw_only=True)
-class Tendencies:
-    """Behaviour probabilities of a participant."""
-
-    #: P(first exploration is a touch from below) before grasping.
-    p_touch_from_below: float
-    #: P(first exploration is a lateral push); 1 − both = grasp directly.
-    p_lateral_push: float
-    #: P(another exploration after one), up to three in a trial.
-    p_explore_again: float
-    #: P(pull up) at the end of each still hold in a grasp.
-    p_pull: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class ParticipantProfile:
-    """One synthetic participant: arm, placement, tendencies and parameter ranges."""
-
-    id: str
-    #: Informative label of the exploration style drawn ("direct", "from_below", "from_side").
-    exploration_style: str
-    #: Informative label of the pull style drawn ("never", "gentle", "strong").
-    pull_style: str
-    arm: ArmParams
-    placement: Placement
-    tendencies: Tendencies
-    reach: ReachParams
-    firm_grasp: FirmGraspParams
-    touch_from_below: TouchFromBelowParams
-    lateral_push: LateralPushParams
-    upward_pull: UpwardPullParams
-    hold: HoldParams
-    give_up: GiveUpParams
-    #: The file this profile was loaded from.
-    source: str = ""
-
-
-# --------------------------------------------------------------------------- loading
-
-
-def participants_file(name_or_path: str | Path) -> Path:
-    """``"pilot"``/``"study"`` → ``scenarios/<name>.toml``; anything else is a path."""
-    if isinstance(name_or_path, str) and name_or_path in POPULATIONS:
-        return paths.SCENARIOS / f"{name_or_path}.toml"
-    return Path(name_or_path)
-
-
-def load_participants(
-    name_or_path: str | Path = "study", *, library: BehaviourLibrary | None = None
-) -> dict[str, ParticipantProfile]:
-    """All profiles of a participant file (``study``, ``pilot`` or a path), by id.
-
-    Every profile is validated against the behaviour library (ranges inside the
-    library's bounds); errors name the file, the participant and the field.
-    """
-    path = participants_file(name_or_path)
-    library = library if library is not None else load_behaviours()
-    data = read_toml(path)
-    if not data:
-        raise ConfigError("no participants", file=path)
-    return {pid: _parse_profile(pid, table, file=str(path), library=library) for pid, table in data.items()}
-
-
-def get_participant(
-    participant_id: str, *, population: str | Path = "study", library: BehaviourLibrary | None = None
-) -> ParticipantProfile:
-    """One profile by id; an unknown id raises with the list of valid ids."""
-    profiles = load_participants(population, library=library)
-    if participant_id not in profiles:
-        raise ConfigError(
-            f"unknown participant {participant_id!r}; valid: {sorted(profiles)}",
-            file=participants_file(population),
-        )
-    return profiles[participant_id]
-
-
-_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
-_TOP_KEYS = {"exploration_style", "pull_style", "arm", "placement", "tendencies", *PARAM_SECTIONS}
-
-
-def _parse_profile(pid: str, table: Any, *, file: str, library: BehaviourLibrary) -> ParticipantProfile:
-    if not _ID.match(pid):
-        raise ConfigError("participant id must start with a letter (letters, digits, _ -)", file=file, entry=pid)
-    if not isinstance(table, dict):
-        raise ConfigError("expected a table", file=file, entry=pid)
-    unknown = sorted(set(table) - _TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"unknown key(s) {unknown}; allowed: {sorted(_TOP_KEYS)}", file=file, entry=pid, field=unknown[0])
-    for key in sorted(_TOP_KEYS):
-        if key not in table:
-            raise ConfigError("missing", file=file, entry=pid, field=key)
-    for key in ("exploration_style", "pull_style"):
-        if not isinstance(table[key], str):
-            raise ConfigError(f"expected a string, got {table[key]!r}", file=file, entry=pid, field=key)
-
-    arm = _parse_scalars(ArmParams, table["arm"], file=file, entry=pid, section="arm")
-    for f in fields(arm):
-        bounds: Range = getattr(library.arm, f.name)
-        value = getattr(arm, f.name)
-        if not bounds.lo <= value <= bounds.hi:
-            raise ConfigError(
-                f"{value} is outside the allowed {bounds.as_list()} (from {library.source})",
-                file=file, entry=pid, field=f"arm.{f.name}",
-            )
-    placement = _parse_placement(table["placement"], file=file, entry=pid)
-    tendencies = _parse_scalars(Tendencies, table["tendencies"], file=file, entry=pid, section="tendencies")
-    for f in fields(tendencies):
-        p = getattr(tendencies, f.name)
-        if not 0.0 <= p <= 1.0:
-            raise ConfigError(f"probability {p} is outside [0, 1]", file=file, entry=pid, field=f"tendencies.{f.name}")
-    if tendencies.p_touch_from_below + tendencies.p_lateral_push > 1.0 + 1e-9:
-        raise ConfigError(
-            "p_touch_from_below + p_lateral_push must be ≤ 1",
-            file=file, entry=pid, field="tendencies.p_lateral_push",
-        )
-    sections = {}
-    for name, cls in PARAM_SECTIONS.items():
-        params = parse_section(cls, table[name], file=file, entry=pid, section=name)
-        check_within(params, getattr(library, name), file=file, entry=pid, section=name, bounds_file=library.source)
-        sections[name] = params
-    return ParticipantProfile(
-        id=pid,
-        exploration_style=table["exploration_style"],
-        pull_style=table["pull_style"],
-        arm=arm,
-        placement=placement,
-        tendencies=tendencies,
-        source=file,
-        **sections,
-    )
-
-
-def _parse_scalars(cls: type, table: Any, *, file: str, entry: str, section: str):
-    names = table_fields(cls, table, file=file, entry=entry, section=section)
-    values = {}
-    for name in names:
-        key = f"{section}.{name}"
-        if name not in table:
-            raise ConfigError("missing", file=file, entry=entry, field=key)
-        v = table[name]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f"expected a finite number, got {v!r}", file=file, entry=entry, field=key)
-        values[name] = float(v)
-    return cls(**values)
-
-
-def _parse_placement(table: Any, *, file: str, entry: str) -> Placement:
-    names = table_fields(Placement, table, file=file, entry=entry, section="placement")
-    values = {}
-    for name in names:
-        key = f"placement.{name}"
-        v = table.get(name)
-        if not (
-            isinstance(v, list) and len(v) == 3
-            and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) for c in v)
-        ):
-            raise ConfigError(f"expected [x, y, z] in m, got {v!r}", file=file, entry=entry, field=key)
-        values[name] = tuple(float(c) for c in v)
-    if values["shoulder_offset_m"][0] <= 0.0:
-        raise ConfigError(
-            "the participant must sit on the +x side of the handover point (facing the robot)",
-            file=file, entry=entry, field="placement.shoulder_offset_m",
-        )
-    return Placement(**values)
-
-
-# ------------------------------------------------------------------ population model
+    @property
+    def support(self) -> tuple[float, float]:
+        """Smallest and largest value a draw can take."""
+        return (self.value, self.value) if self.dist == "fixed" else (self.low, self.high)
 
 
 def population_file() -> Path:
@@ -248,126 +88,173 @@ def population_file() -> Path:
     return paths.SCENARIOS / "population.toml"
 
 
-def _check_dist(spec: Any, *, file: str, field: str) -> None:
-    if not isinstance(spec, dict) or spec.get("dist") not in ("uniform", "normal", "fixed"):
-        raise ConfigError(
-            f"expected a distribution {{dist = 'uniform'|'normal'|'fixed', …}}, got {spec!r}", file=file, field=field
-        )
-    need = {"uniform": ("low", "high"), "normal": ("mean", "sd", "low", "high"), "fixed": ("value",)}[spec["dist"]]
-    for key in need:
-        v = spec.get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ConfigError(f"distribution needs a finite number '{key}', got {v!r}", file=file, field=field)
-    extra = sorted(set(spec) - {"dist", *need})
-    if extra:
-        raise ConfigError(f"unknown key(s) {extra} for dist '{spec['dist']}'", file=file, field=field)
-    if "low" in need and spec["low"] > spec["high"]:
-        raise ConfigError("low > high", file=file, field=field)
+def check_prefix(prefix: Any) -> None:
+    """A participant id prefix must make valid ids (``<prefix>01`` …)."""
+    if not isinstance(prefix, str) or not PARTICIPANT_ID.match(f"{prefix}01"):
+        raise ConfigError(f"prefix {prefix!r} does not make valid participant ids: an id starts with a letter "
+                          "and has only letters, digits, _ and -", field="prefix")
 
 
-def _sample(spec: dict[str, Any], rng: np.random.Generator) -> float:
+def _dist(spec: Any, *, file: str, field: str, within: tuple[float, float] | None = None) -> Dist:
+    """A validated distribution whose support lies in ``within`` (allowed [lo, hi])."""
+    d = build_config(Dist, spec, file=file, prefix=field) if isinstance(spec, dict) else None
+    if d is None:
+        raise ConfigError(f"expected a distribution {{dist = 'uniform'|'normal'|'fixed', …}}, got {spec!r}",
+                          file=file, field=field)
+    lo, hi = d.support
+    if within is not None and not (within[0] <= lo and hi <= within[1]):
+        raise ConfigError(f"draws in [{lo}, {hi}], outside the allowed [{within[0]}, {within[1]}]",
+                          file=file, field=field)
+    return d
+
+
+def _sample(spec: Dist, rng: np.random.Generator) -> float:
     """One draw, rounded to the 4 decimals the profile file stores (so a drawn profile
     equals the profile read back from its file)."""
-    kind = spec["dist"]
-    if kind == "fixed":
-        return _r(spec["value"])
-    if kind == "uniform":
-        return _r(rng.uniform(spec["low"], spec["high"]))
-    return _r(np.clip(rng.normal(spec["mean"], spec["sd"]), spec["low"], spec["high"]))
+    if spec.dist == "fixed":
+        return _r(spec.value)
+    if spec.dist == "uniform":
+        return _r(rng.uniform(spec.low, spec.high))
+    return _r(np.clip(rng.normal(spec.mean, spec.sd), spec.low, spec.high))
 
 
 def _r(v: float) -> float:
     return round(float(v), 4) + 0.0
 
 
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 @dataclass(frozen=True, kw_only=True)
 class PopulationModel:
-    """The parsed population model (kept as validated TOML tables: it is sampled, not used)."""
+    """The parsed population model (validated; it is sampled, not used in trials)."""
 
     source: str
-    arm: dict[str, dict[str, Any]]
+    arm: dict[str, Dist]
+    #: shoulder_offset_m: three Dist; rest_offset_m: three numbers.
     placement: dict[str, Any]
+    #: [{"name", "weight", tendency → Dist, "section.field" → Dist}, …]
     exploration_styles: list[dict[str, Any]]
     pull_styles: list[dict[str, Any]]
-    #: section → field → {"centre": dist, "half_width": float}
+    #: section → field → {"centre": Dist, "half_width": float}
     params: dict[str, dict[str, dict[str, Any]]]
+
+
+def _table(data: dict[str, Any], key: str, file: str) -> dict[str, Any]:
+    if not isinstance(data[key], dict):
+        raise ConfigError(f"expected a table, got {data[key]!r}", file=file, field=key)
+    return data[key]
 
 
 def load_population(path: str | Path | None = None, *, library: BehaviourLibrary | None = None) -> PopulationModel:
     """Load and validate a population model (default ``scenarios/population.toml``)."""
     path = Path(path) if path is not None else population_file()
-    file = str(path)
     library = library if library is not None else load_behaviours()
-    data = read_toml(path)
-    allowed = {"arm", "placement", "exploration_style", "pull_style", *PARAM_SECTIONS}
+    return parse_population(read_toml(path), file=str(path), library=library)
+
+
+def parse_population(data: Any, *, file: str, library: BehaviourLibrary) -> PopulationModel:
+    """A population model's TOML table → `PopulationModel` (errors name ``file``)."""
+    if not isinstance(data, dict):
+        raise ConfigError("expected a table", file=file)
+    sections = param_sections()
+    allowed = {"arm", "placement", "exploration_style", "pull_style", *sections}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise ConfigError(f"unknown section(s) {unknown}; allowed: {sorted(allowed)}", file=file, field=unknown[0])
-    for key in sorted(allowed):
+    optional = {n for n, c in sections.items() if section_optional(c)}
+    for key in sorted(allowed - optional):
         if key not in data:
             raise ConfigError("missing section", file=file, field=key)
 
-    for f in fields(ArmParams):
-        _check_dist(data["arm"].get(f.name), file=file, field=f"arm.{f.name}")
-    placement = data["placement"]
-    for name in ("shoulder_offset_m",):
-        dists = placement.get(name)
-        if not (isinstance(dists, list) and len(dists) == 3):
-            raise ConfigError("expected three distributions [x, y, z]", file=file, field=f"placement.{name}")
-        for i, d in enumerate(dists):
-            _check_dist(d, file=file, field=f"placement.{name}[{i}]")
+    arm_table = _table(data, "arm", file)
+    arm_names = [f.name for f in fields(ArmParams)]
+    extra = sorted(set(arm_table) - set(arm_names))
+    if extra:
+        raise ConfigError(f"unknown key(s) {extra}; allowed: {arm_names}", file=file, field=f"arm.{extra[0]}")
+    arm = {name: _dist(arm_table.get(name), file=file, field=f"arm.{name}",
+                       within=tuple(getattr(library.arm, name).as_list())) for name in arm_names}
+
+    placement = _table(data, "placement", file)
+    extra = sorted(set(placement) - {f.name for f in fields(Placement)})
+    if extra:
+        raise ConfigError(f"unknown key(s) {extra}", file=file, field=f"placement.{extra[0]}")
+    dists = placement.get("shoulder_offset_m")
+    if not (isinstance(dists, list) and len(dists) == 3):
+        raise ConfigError("expected three distributions [x, y, z]", file=file, field="placement.shoulder_offset_m")
+    limit = MAX_SHOULDER_DISTANCE_M
+    shoulder = [_dist(d, file=file, field=f"placement.shoulder_offset_m[{i}]", within=(-limit, limit))
+                for i, d in enumerate(dists)]
+    if shoulder[0].support[0] <= 0.0:
+        raise ConfigError("x must be > 0: the participant sits on the +x side of the handover point",
+                          file=file, field="placement.shoulder_offset_m[0]")
+    farthest = math.sqrt(sum(max(abs(v) for v in d.support) ** 2 for d in shoulder))
+    if farthest > limit:
+        raise ConfigError(f"can place the shoulder {farthest:.3g} m from the handover point; allowed ≤ {limit} m",
+                          file=file, field="placement.shoulder_offset_m")
     rest = placement.get("rest_offset_m")
-    if not (isinstance(rest, list) and len(rest) == 3 and all(isinstance(c, (int, float)) for c in rest)):
-        raise ConfigError("expected [x, y, z] in m", file=file, field="placement.rest_offset_m")
+    if not (isinstance(rest, list) and len(rest) == 3 and all(_number(c) for c in rest)):
+        raise ConfigError(f"expected [x, y, z] in m, got {rest!r}", file=file, field="placement.rest_offset_m")
 
     tendency_names = {f.name for f in fields(Tendencies)}
     styles = {}
-    for kind, owned in (("exploration_style", {"p_touch_from_below", "p_lateral_push", "p_explore_again"}),
-                        ("pull_style", {"p_pull"})):
+    for kind, owned in (("exploration_style", ("p_touch_from_below", "p_lateral_push", "p_explore_again")),
+                        ("pull_style", ("p_pull",))):
         entries = data[kind]
-        if not isinstance(entries, list) or not entries:
+        if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
             raise ConfigError("expected an array of tables [[…]]", file=file, field=kind)
+        parsed = []
         for i, entry in enumerate(entries):
             where = f"{kind}[{i}]"
             if not isinstance(entry.get("name"), str):
-                raise ConfigError("missing 'name'", file=file, field=where)
+                raise ConfigError("missing 'name' (a string)", file=file, field=where)
             w = entry.get("weight")
-            if isinstance(w, bool) or not isinstance(w, (int, float)) or w <= 0:
-                raise ConfigError(f"weight must be > 0, got {w!r}", file=file, entry=entry["name"], field=f"{where}.weight")
+            if not _number(w) or w <= 0:
+                raise ConfigError(f"weight must be a number > 0, got {w!r}", file=file, entry=entry["name"],
+                                  field=f"{where}.weight")
+            style = {"name": entry["name"], "weight": w}
             for key in owned:
-                _check_dist(entry.get(key), file=file, field=f"{where}.{key}")
+                style[key] = _dist(entry.get(key), file=file, field=f"{where}.{key}", within=(0.0, 1.0))
             for key, value in entry.items():
                 if key in ("name", "weight") or key in owned:
                     continue
                 if key in tendency_names:
                     raise ConfigError(f"'{key}' belongs to the other style kind", file=file, field=f"{where}.{key}")
                 section, _, param = key.partition(".")
-                if section not in PARAM_SECTIONS or param not in {f.name for f in fields(PARAM_SECTIONS[section])}:
+                if section not in sections or param not in {f.name for f in fields(sections[section])}:
                     raise ConfigError(f"unknown override '{key}' (use 'section.field')", file=file, field=f"{where}.{key}")
-                _check_dist(value, file=file, field=f"{where}.{key}")
-        styles[kind] = entries
+                bounds = getattr(library.params[section], param)
+                style[key] = _dist(value, file=file, field=f"{where}.{key}", within=(bounds.lo, bounds.hi))
+            parsed.append(style)
+        styles[kind] = parsed
 
     params: dict[str, dict[str, dict[str, Any]]] = {}
-    for section, cls in PARAM_SECTIONS.items():
-        table = data[section]
-        params[section] = {}
-        for f in fields(cls):
-            where = f"{section}.{f.name}"
-            spec = table.get(f.name)
-            if not isinstance(spec, dict) or "centre" not in spec or "half_width" not in spec:
-                raise ConfigError("expected {centre = <distribution>, half_width = <number>}", file=file, field=where)
-            _check_dist(spec["centre"], file=file, field=f"{where}.centre")
-            hw = spec["half_width"]
-            if isinstance(hw, bool) or not isinstance(hw, (int, float)) or hw < 0:
-                raise ConfigError(f"half_width must be ≥ 0, got {hw!r}", file=file, field=f"{where}.half_width")
-            params[section][f.name] = spec
-        extra = sorted(set(table) - {f.name for f in fields(cls)})
+    for section, cls in sections.items():
+        if section not in data:
+            continue  # an optional section: the primitive's defaults
+        table = _table(data, section, file)
+        names = [f.name for f in fields(cls)]
+        extra = sorted(set(table) - set(names))
         if extra:
-            raise ConfigError(f"unknown key(s) {extra}", file=file, field=f"{section}.{extra[0]}")
+            raise ConfigError(f"unknown key(s) {extra}; allowed: {names}", file=file, field=f"{section}.{extra[0]}")
+        params[section] = {}
+        for name in names:
+            where = f"{section}.{name}"
+            spec = table.get(name)
+            if not isinstance(spec, dict) or set(spec) != {"centre", "half_width"}:
+                raise ConfigError(f"expected {{centre = <distribution>, half_width = <number>}}, got {spec!r}",
+                                  file=file, field=where)
+            bounds = getattr(library.params[section], name)
+            centre = _dist(spec["centre"], file=file, field=f"{where}.centre", within=(bounds.lo, bounds.hi))
+            hw = spec["half_width"]
+            if not _number(hw) or hw < 0:
+                raise ConfigError(f"half_width must be a number ≥ 0, got {hw!r}", file=file, field=f"{where}.half_width")
+            params[section][name] = {"centre": centre, "half_width": hw}
     return PopulationModel(
         source=file,
-        arm=data["arm"],
-        placement=placement,
+        arm=arm,
+        placement={"shoulder_offset_m": shoulder, "rest_offset_m": rest},
         exploration_styles=styles["exploration_style"],
         pull_styles=styles["pull_style"],
         params=params,
@@ -390,8 +277,11 @@ def draw_participants(
     model: PopulationModel, *, count: int, prefix: str, seed: int, library: BehaviourLibrary | None = None
 ) -> dict[str, ParticipantProfile]:
     """Sample ``count`` explicit profiles ``<prefix>01`` … from the population model."""
-    if count < 1:
-        raise ConfigError(f"count must be ≥ 1, got {count}")
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ConfigError(f"count must be an integer ≥ 1, got {count!r}", field="count")
+    check_prefix(prefix)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be an integer ≥ 0, got {seed!r}", field="seed")
     library = library if library is not None else load_behaviours()
     rng = np.random.default_rng(seed)
     explore = _quota(model.exploration_styles, count, rng)
@@ -401,11 +291,9 @@ def draw_participants(
     for i in range(count):
         pid = f"{prefix}{i + 1:0{width}d}"
         overrides = {k: v for style in (explore[i], pull[i]) for k, v in style.items() if "." in k}
+        # Every distribution's support lies inside the allowed values (checked at load):
+        # nothing drawn is clipped but a person's range at the library's bounds.
         arm = ArmParams(**{f.name: _sample(model.arm[f.name], rng) for f in fields(ArmParams)})
-        arm = ArmParams(**{
-            f.name: float(np.clip(getattr(arm, f.name), getattr(library.arm, f.name).lo, getattr(library.arm, f.name).hi))
-            for f in fields(ArmParams)
-        })
         placement = Placement(
             shoulder_offset_m=tuple(_sample(d, rng) for d in model.placement["shoulder_offset_m"]),
             rest_offset_m=tuple(float(c) for c in model.placement["rest_offset_m"]),
@@ -418,17 +306,20 @@ def draw_participants(
         tendencies = Tendencies(
             p_touch_from_below=p_tfb,
             p_lateral_push=p_lat,
-            p_explore_again=float(np.clip(_sample(explore[i]["p_explore_again"], rng), 0, 1)),
-            p_pull=float(np.clip(_sample(pull[i]["p_pull"], rng), 0, 1)),
+            p_explore_again=_sample(explore[i]["p_explore_again"], rng),
+            p_pull=_sample(pull[i]["p_pull"], rng),
         )
         sections = {}
-        for section, cls in PARAM_SECTIONS.items():
+        for section, cls in param_sections().items():
+            if section not in model.params:
+                sections[section] = cls()  # an optional section left out: the defaults
+                continue
             values = {}
             for f in fields(cls):
                 spec = model.params[section][f.name]
                 centre_dist = overrides.get(f"{section}.{f.name}", spec["centre"])
                 centre = _sample(centre_dist, rng)
-                bounds: Range = getattr(getattr(library, section), f.name)
+                bounds: Range = getattr(library.params[section], f.name)
                 lo = _r(np.clip(centre - spec["half_width"], bounds.lo, bounds.hi))
                 hi = _r(np.clip(centre + spec["half_width"], bounds.lo, bounds.hi))
                 values[f.name] = Range(lo=lo, hi=hi)
@@ -440,7 +331,7 @@ def draw_participants(
             arm=arm,
             placement=placement,
             tendencies=tendencies,
-            **sections,
+            params=Sections(sections),
         )
     return profiles
 
@@ -464,7 +355,7 @@ def profiles_to_toml(profiles: dict[str, ParticipantProfile], *, header: str) ->
         lines += ["", f"[{pid}.tendencies]"] + [
             f"{f.name} = {_num(getattr(p.tendencies, f.name))}" for f in fields(p.tendencies)
         ]
-        for section in PARAM_SECTIONS:
+        for section in p.params:
             params = getattr(p, section)
             lines += ["", f"[{pid}.{section}]"] + [
                 f"{f.name} = [{_num(getattr(params, f.name).lo)}, {_num(getattr(params, f.name).hi)}]"

@@ -27,9 +27,10 @@ import numpy as np
 from handover_sim.errors import SimulationError
 from handover_sim.human.agent import HumanAgent
 from handover_sim.human.behaviours import load_behaviours
-from handover_sim.human.hand import HandParams, HumanHand, add_human_hand
+from handover_sim.human.hand import HumanHand
+from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
-from handover_sim.human.population import get_participant
+from handover_sim.human.profile import get_participant
 from handover_sim.objects import add_object_body, get_object
 from handover_sim.objects.geometry import human_grasp_box
 from handover_sim.policy import load_policy

@@ -6,8 +6,9 @@ from dataclasses import replace
 
 import pytest
 
-from handover_sim.human.behaviours import Range, load_behaviours
-from handover_sim.human.population import load_participants
+from handover_sim.human.behaviours import load_behaviours
+from handover_sim.human.profile import load_participants
+from handover_sim.human.range import Range
 from tests.human.robot_probe import fixed_profile
 
 
@@ -35,15 +36,14 @@ def person(pilot):
     below = replace(base.touch_from_below, preload_n=_fixed(0.9336), palm_tilt_rad=_fixed(0.4167),
                     contact_offset_m=_fixed(0.0168))
     push = replace(base.lateral_push, force_n=_fixed(2.0))
-    return replace(base, touch_from_below=below, lateral_push=push)
+    return base.with_params(touch_from_below=below, lateral_push=push)
 
 
 @pytest.fixture(scope="session")
 def quick_person(person):
     """``person`` moving at the top of the library's speeds with short dwells, so the
     registry-wide physics tests stay fast. Forces and impedance are unchanged."""
-    return replace(
-        person,
+    return person.with_params(
         reach=replace(person.reach, speed_m_per_s=_fixed(0.6), approach_speed_m_per_s=_fixed(0.15),
                       error_sigma_m=_fixed(0.01)),
         firm_grasp=replace(person.firm_grasp, grip_speed_m_per_s=_fixed(0.3), squeeze_time_s=_fixed(0.1),

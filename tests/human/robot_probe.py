@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from handover_sim.human.behaviours import Range
-from handover_sim.human.population import ParticipantProfile, profiles_to_toml
+from handover_sim.human.population import profiles_to_toml
+from handover_sim.human.profile import ParticipantProfile
+from handover_sim.human.range import Range
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.trial.loop import Trial
 
@@ -40,11 +41,7 @@ def fixed_profile(profile: ParticipantProfile, **arm) -> ParticipantProfile:
     def mid(params):
         return replace(params, **{k: Range(lo=(v.lo + v.hi) / 2, hi=(v.lo + v.hi) / 2) for k, v in vars(params).items()})
 
-    out = replace(
-        profile,
-        **{name: mid(getattr(profile, name)) for name in
-           ("reach", "firm_grasp", "touch_from_below", "lateral_push", "upward_pull", "hold", "give_up")},
-    )
+    out = profile.with_params(**{name: mid(params) for name, params in profile.params.items()})
     if arm:
         out = replace(out, arm=replace(out.arm, **arm))
     return out

@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 from handover_sim.errors import ConfigError
-from handover_sim.human.agent import HumanAgent, ObjectFacts
-from handover_sim.human.hand import PAD_TRAVEL_M, HumanSense
+from handover_sim.human.agent import HumanAgent
+from handover_sim.human.plan import ObjectFacts
+from handover_sim.human.hand import HumanSense
+from handover_sim.human.hand_model import PAD_TRAVEL_M
 from handover_sim.objects import get_object
 from tests.human.robot_probe import ProbeTrial
 
@@ -113,7 +115,7 @@ def test_object_facts_from_catalogue(objects):
 def _preshaped_gap(agent: HumanAgent) -> float:
     """Pad closure the agent pre-shapes to: each pad ``aperture_margin_m`` outside the
     wider of the receiver's region and the whole object (along world y, palm forward)."""
-    half = max(float(agent._half_extents()[1]), float((np.abs(agent.aim_xmat) @ np.asarray(agent.obj.half_size_m))[1]))
+    half = max(float(agent.half_extents()[1]), float((np.abs(agent.aim_xmat) @ np.asarray(agent.obj.half_size_m))[1]))
     return PAD_TRAVEL_M - half - agent.draw.aperture_margin_m
 
 
@@ -156,8 +158,8 @@ def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_gras
     the hand goes on around to grasp instead of pausing at every such touch."""
     agent = _agent(person, library, 0, behaviour="firm_grasp")
     hand = np.array([0.55, 0.0, 0.85])
-    agent.rpy = agent._palm_up()
-    agent._start("firm_grasp", 0.5)
+    agent.rpy = agent.palm_up()
+    agent.start_primitive("firm_grasp", 0.5)
     assert agent.phase == "transport"
     touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
     agent.step(0.501, touch)

@@ -7,12 +7,13 @@ from pathlib import Path
 import pytest
 
 from handover_sim.errors import ConfigError
-from handover_sim.human.behaviours import BEHAVIOURS, PARAM_SECTIONS, behaviours_file, load_behaviours
+from handover_sim.human.behaviours import behaviours_file, load_behaviours
+from handover_sim.human.primitives import BEHAVIOURS, param_sections
 
 
 def test_library_loads_with_the_design_ranges(library):
     assert library.source == str(behaviours_file())
-    assert set(PARAM_SECTIONS) == set(BEHAVIOURS)
+    assert set(param_sections()) == set(BEHAVIOURS)
     # DESIGN.md §5 numbers.
     assert library.arm.stiffness_n_per_m.as_list() == [200.0, 800.0]
     assert library.firm_grasp.grip_load_ratio.as_list() == [1.2, 2.0]

@@ -9,15 +9,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from handover_sim.human.hand import (
+from handover_sim.human.hand import HandCommand, HumanHand
+from handover_sim.human.hand_model import (
     ARM_ACTUATORS,
     FINGER_DAMPING_N_S_PER_M,
     PAD_TRAVEL_M,
     PALM_FACE_OFFSET_M,
     PALM_HALF_HEIGHT_M,
-    HandCommand,
     HandParams,
-    HumanHand,
     add_human_hand,
     hand_mjcf,
     joint_inertia,

@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from handover_sim.human.hand import HandParams, HumanHand, add_human_hand
+from handover_sim.human.hand import HumanHand
+from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, _decide
 
 Y = np.array([0.0, 1.0, 0.0])

@@ -13,14 +13,8 @@ import pytest
 from handover_sim import paths
 from handover_sim.cli import main
 from handover_sim.errors import ConfigError
-from handover_sim.human.population import (
-    draw_participants,
-    get_participant,
-    load_participants,
-    load_population,
-    participants_file,
-    profiles_to_toml,
-)
+from handover_sim.human.population import draw_participants, load_population, profiles_to_toml
+from handover_sim.human.profile import get_participant, load_participants, participants_file
 
 
 def test_committed_populations_load(library):
@@ -149,3 +143,33 @@ def test_cli_reports_bad_file(tmp_path, capsys):
     assert main(["participants", "list", "--population", str(path)]) == 2
     err = capsys.readouterr().err
     assert str(path) in err and "X01" in err and "tendencies.p_pull" in err
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--prefix", "1 x", "--seed", "1"], "--prefix"),
+    (["--prefix", "P", "--seed", "-1"], "--seed must be an integer ≥ 0"),
+    (["--prefix", "P", "--seed", "1", "--count", "0"], "--count must be ≥ 1"),
+])
+def test_cli_draw_refuses_bad_arguments_before_writing(tmp_path, capsys, args, words):
+    out = tmp_path / "drawn.toml"
+    argv = ["participants", "draw", "--count", "3", "--out", str(out), *args]
+    assert main(argv) == 2
+    assert words in capsys.readouterr().err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_cli_draw_refuses_a_folder_as_out(tmp_path, capsys):
+    assert main(["participants", "draw", "--count", "3", "--prefix", "P", "--seed", "1", "--out", str(tmp_path)]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_cli_draw_without_population_works_outside_the_project(tmp_path, monkeypatch, library):
+    """The default population model is the project's file, found from any folder."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["participants", "draw", "--count", "2", "--prefix", "Q", "--seed", "5", "--out", "q.toml"]) == 0
+    drawn = load_participants(tmp_path / "q.toml", library=library)
+    assert list(drawn) == ["Q01", "Q02"]
+    expected = draw_participants(load_population(library=library), count=2, prefix="Q", seed=5, library=library)
+    assert {k: replace(v, source="") for k, v in drawn.items()} == expected
+    assert "--population" not in (tmp_path / "q.toml").read_text()  # the header command redraws as written
+    assert [p.name for p in tmp_path.iterdir()] == ["q.toml"]  # no temporary file left

@@ -1,0 +1,100 @@
+"""Where the human aims: the geometry of the object as the person believes it to be.
+
+The agent keeps an aim pose (``aim_pos``, ``aim_xmat``: the announced object pose plus
+the person's aim error, replaced by the felt pose once touched) and plans every
+pre-pose from it and the object facts it was told (`handover_sim.human.plan.ObjectFacts`).
+`AimGeometry` holds those computations; it is mixed into `HumanAgent`, which owns the
+state it reads (``aim_pos``, ``aim_xmat``, ``obj``, ``c``, ``draw``, ``tilt_rad``,
+``offset_m``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from handover_sim.human.hand_model import PALM_FACE_OFFSET_M, PALM_HALF_HEIGHT_M
+from handover_sim.human.hand import HumanSense
+
+# Finger pads extend ±0.0195 m in z around the grasp centre (assets/human_hand.xml).
+PAD_HALF_HEIGHT_M = 0.0195
+#: Wrist angles of the palm facing the object's front face (−x).
+PALM_FORWARD = np.zeros(3)
+#: Direction of a press into the object's front face.
+INTO_FACE = np.array([-1.0, 0.0, 0.0])
+#: Direction of a press up under the object.
+UP = np.array([0.0, 0.0, 1.0])
+
+
+class AimGeometry:
+    """Pre-poses and grasp points from the aim pose (world frame, m / rad)."""
+
+    def grasp_point(self) -> np.ndarray:
+        cx, cy, _ = self.obj.region_centre_m
+        return self.aim_pos + self.aim_xmat @ np.array([cx, cy, self.draw.grasp_height_m])
+
+    def region_centre(self) -> np.ndarray:
+        return self.aim_pos + self.aim_xmat @ np.asarray(self.obj.region_centre_m)
+
+    def half_extents(self) -> np.ndarray:
+        """Half extents of the receiver's region along the world axes (m)."""
+        return np.abs(self.aim_xmat) @ np.asarray(self.obj.region_half_m)
+
+    def front_x(self) -> float:
+        """World x of the region's face toward the person (+x)."""
+        return float(self.region_centre()[0] + self.half_extents()[0])
+
+    def bottom_z(self) -> float:
+        return float(self.aim_pos[2])
+
+    def front_prepose(self) -> np.ndarray:
+        g = self.grasp_point()
+        return np.array([self.front_x() + PALM_FACE_OFFSET_M + self.c.pregrasp_clearance_m, g[1], g[2]])
+
+    def approach_goal(self) -> np.ndarray:
+        """Where the palm would touch the expected face, plus the groping depth."""
+        g = self.grasp_point()
+        return np.array([self.front_x() - PALM_FACE_OFFSET_M - self.c.search_depth_m, g[1], g[2]])
+
+    def palm_up(self) -> np.ndarray:
+        """Wrist angles of the touch from below: palm up, tilted toward the person."""
+        return np.array([0.0, math.pi / 2 + self.tilt_rad, 0.0])
+
+    def below_prepose(self) -> np.ndarray:
+        """Grasp-centre target that puts the palm's raised edge (toward −x, the robot)
+        at the contact point: ``contact_offset_m`` behind the object's axis, clearance
+        below its bottom, so the palm slopes down toward the person under the object and
+        a released object tips off it away from the robot. With pitch θ = π/2 + tilt the
+        palm normal is (sin t, 0, cos t), the hand's z axis (cos t, 0, −sin t) and its x
+        axis (−sin t, 0, −cos t); the raised edge is the palm's −z edge."""
+        centre = self.region_centre()
+        t = self.tilt_rad
+        # The edge stays under the bottom: at most 80 % of the region's half depth out.
+        offset = min(self.offset_m, 0.8 * self.half_extents()[0])
+        edge = np.array([centre[0] - offset, centre[1], self.bottom_z() - self.c.below_clearance_m])
+        face = edge + PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, -math.sin(t)])
+        return face + PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, math.cos(t)])
+
+    def adjusted_grasp(self, sense: HumanSense) -> np.ndarray:
+        """Where the hand grasps after touching the object's face: where it touched,
+        centred on the object sideways and moved into the receiver's height band only
+        if it touched outside it (world, m). Computed once from the felt pose."""
+        local = sense.object_xmat.T @ (sense.grasp_pos_m - sense.object_pos_m)
+        lo, hi = self.band()
+        dz = float(np.clip(local[2], lo, hi) - local[2]) if lo < hi else float(hi - local[2])
+        centre_y = float((sense.object_pos_m + sense.object_xmat @ np.asarray(self.obj.region_centre_m))[1])
+        goal = sense.grasp_pos_m.copy()
+        goal[1], goal[2] = centre_y, goal[2] + dz
+        return goal
+
+    def band(self) -> tuple[float, float]:
+        """Heights of the grasp centre (object frame) that keep the pads in the band."""
+        return grasp_band(self.obj)
+
+
+def grasp_band(obj) -> tuple[float, float]:
+    """Heights of the grasp centre (object frame) that keep the pads in the object's
+    receiver band ``obj.human_z_m``."""
+    lo, hi = obj.human_z_m
+    return lo + 0.5 * PAD_HALF_HEIGHT_M, hi - PAD_HALF_HEIGHT_M
