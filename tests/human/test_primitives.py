@@ -21,6 +21,9 @@ def test_builtin_registry_drives_names_and_sections():
                                      "hold", "give_up")
     assert primitives.OVERRIDES == ("firm_grasp", "touch_from_below", "lateral_push", "upward_pull")
     assert list(primitives.param_sections()) == list(primitives.BEHAVIOURS)
+    # Still primitives are not blamed for a release; every other one names itself.
+    blamed = {n for n in primitives.BEHAVIOURS if primitives.get_primitive(n).released_during}
+    assert blamed == set(primitives.BEHAVIOURS) - {"hold", "give_up"}
     with pytest.raises(ConfigError, match="unknown behaviour 'juggle'"):
         primitives.get_primitive("juggle")
     with pytest.raises(ValueError):

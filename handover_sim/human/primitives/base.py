@@ -15,7 +15,7 @@ A primitive is one class in one file of this folder, registered by name in
 - what the agent does around it: ``opens_pads`` (open the pads when it starts),
   ``transports`` (move to its pre-pose when it starts), ``faces_front`` (a palm-forward
   approach of the object's front face), ``preshapes`` (pads pre-shaped to the object on
-  the way).
+  the way); ``released_during``, how a report names a release during it.
 
 One instance runs one occurrence of the primitive: ``start`` draws its values (the
 agent's ``rng``, in a fixed order: part of the trial's result) and ``step`` advances
@@ -45,6 +45,9 @@ class Primitive:
     #: is the order of the original agent (same seed → same trial); a new primitive
     #: draws after them, so registering one leaves every existing trial unchanged.
     draw_rank: ClassVar[int] = 1000
+    #: How a report names a release during this primitive ("released during …"); empty:
+    #: a still primitive, not blamed (the one before it is).
+    released_during: ClassVar[str] = ""
     opens_pads: ClassVar[bool] = False
     transports: ClassVar[bool] = False
     faces_front: ClassVar[bool] = False

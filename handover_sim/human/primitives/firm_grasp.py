@@ -34,6 +34,7 @@ class FirmGraspParams:
 
 class FirmGrasp(Primitive):
     name = "firm_grasp"
+    released_during = "a grasp not yet closed"
     Params = FirmGraspParams
     override_plan = ("firm_grasp",)
     trial_values = (

@@ -25,6 +25,7 @@ class LateralPushParams:
 
 class LateralPush(Primitive):
     name = "lateral_push"
+    released_during = "a lateral push"
     Params = LateralPushParams
     override_plan = ("lateral_push",)
     opens_pads = transports = faces_front = True

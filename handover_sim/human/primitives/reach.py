@@ -24,6 +24,7 @@ class ReachParams:
 
 class Reach(Primitive):
     name = "reach"
+    released_during = "a bump while reaching"
     Params = ReachParams
     # error_sigma_m is drawn with the aim error, first of all (handover_sim.human.plan).
     trial_values = (("reach_speed_m_per_s", "speed_m_per_s"), ("approach_speed_m_per_s", "approach_speed_m_per_s"))

@@ -30,6 +30,7 @@ class TouchFromBelowParams:
 
 class TouchFromBelow(Primitive):
     name = "touch_from_below"
+    released_during = "a touch from below"
     Params = TouchFromBelowParams
     override_plan = ("touch_from_below",)
     # The palm's tilt and edge offset are a trial's: drawn once (aim geometry).

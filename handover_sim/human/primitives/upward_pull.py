@@ -31,6 +31,7 @@ class UpwardPullParams:
 
 class UpwardPull(Primitive):
     name = "upward_pull"
+    released_during = "a pull"
     Params = UpwardPullParams
     override_plan = ("firm_grasp", "upward_pull")
     trial_values = (("pull_load_ratio", "load_ratio"), ("pull_lift_m", "lift_m"), ("pull_min_force_n", "min_force_n"))
