@@ -18,7 +18,7 @@ import numpy as np
 
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.checks import payload_rig
-from handover_sim.sensing.sensors import SensingConfig
+from handover_sim.sensing.config import SensingConfig
 
 TRIAL_OBJECTS = ("toothbrush", "potted_meat_can", "bleach_cleanser")
 

@@ -22,7 +22,7 @@ from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.model import ARM_JOINTS, GRAVITY, load_model
 from handover_sim.robot.scene import add_test_payload, compile_spec, scene_spec
-from handover_sim.sensing.sensors import SensingConfig
+from handover_sim.sensing.config import SensingConfig
 from handover_sim.robot.start_pose import StartPoseRange, solve_posture
 
 #: FR3 modified-DH parameters (a, d, α) per joint, reference table; flange d = 0.107.
@@ -165,7 +165,7 @@ def check_observer(force_n: float = 2.0) -> list[CheckResult]:
     for label, direction in directions.items():
         applied = force_n * np.asarray(direction, dtype=float)
         rig = payload_rig(0.5, sensing=SensingConfig().noise_free())
-        gain = rig.sensing.observer_gain_per_s
+        gain = rig.sensing.observer.gain_per_s
         _apply_test_force(rig, applied)
         trace = _force_trace(rig, 0.5)
         along = trace @ applied / force_n
@@ -190,8 +190,8 @@ def check_observer(force_n: float = 2.0) -> list[CheckResult]:
         _apply_test_force(rig, applied)
         traces.append(_force_trace(rig, 2.0))
     cfg = rig.sensing
-    a = cfg.observer_gain_per_s * rig.dt
-    sigma_site = np.array([cfg.force_noise_xy_n, cfg.force_noise_xy_n, cfg.force_noise_z_n])
+    a = cfg.observer.gain_per_s * rig.dt
+    sigma_site = np.array(cfg.ft.noise_force_n)
     rotation = rig.data.site_xmat[rig.index.ft_site].reshape(3, 3)
     sigma_world = np.sqrt((rotation**2) @ sigma_site**2) * math.sqrt(a / (2 - a))
     error = (traces[1] - traces[0])[200:]

@@ -18,14 +18,10 @@ from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Observation
 from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
-from handover_sim.sensing.sensors import (
-    ForceTorqueSensor,
-    HandCamera,
-    LoadMeter,
-    MomentumObserver,
-    SensingConfig,
-    gripper_com_offset,
-)
+from handover_sim.sensing.camera import HandCamera
+from handover_sim.sensing.config import SensingConfig
+from handover_sim.sensing.ft import ForceTorqueSensor, LoadMeter
+from handover_sim.sensing.observer import MomentumObserver, gripper_com_offset
 
 
 class RobotRig:
@@ -48,9 +44,9 @@ class RobotRig:
         self.state = ArmState(model, data, self.index)
         self.controller = CartesianController(model, data, self.index, controller or ControllerConfig())
         self.gripper = Gripper(model, self.index)
-        self.ft = ForceTorqueSensor(data, self.index, self.sensing, rng, self.dt)
-        self.observer = MomentumObserver(self.sensing.observer_gain_per_s, self.dt)
-        self.camera = HandCamera(self.sensing, rng)
+        self.ft = ForceTorqueSensor(data, self.index, self.sensing.ft, rng, self.dt)
+        self.observer = MomentumObserver(self.sensing.observer.gain_per_s, self.dt)
+        self.camera = HandCamera(self.sensing.camera, rng)
         self.load_n = 0.0
         #: TCP minus the centre of the part the person takes (world, m; see Observation).
         self.handover_offset_m = np.zeros(3)

@@ -6,7 +6,7 @@ import pytest
 
 from handover_sim.robot.controller import clip_velocity
 from handover_sim.robot.checks import payload_rig
-from handover_sim.sensing.sensors import SensingConfig
+from handover_sim.sensing.config import SensingConfig
 
 
 def _pad_normal_forces(rig):

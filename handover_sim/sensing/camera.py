@@ -1,0 +1,44 @@
+"""The camera's estimate of the human hand position."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from handover_sim.sensing.config import CameraConfig
+
+__all__ = ["HandCamera"]
+
+
+class HandCamera:
+    """RGB-D estimate p of the human palm: true position + Gaussian noise, captured at
+    `rate_hz` and delivered `latency_s` later."""
+
+    def __init__(self, config: CameraConfig, rng: np.random.Generator) -> None:
+        self.period = 1.0 / config.rate_hz
+        self.latency = config.latency_s
+        self.noise = config.noise_m
+        self.rng = rng
+        self._pending: deque[tuple[float, np.ndarray]] = deque()
+        self._next_capture = 0.0
+        self.estimate: np.ndarray | None = None
+
+    def reset(self, time_s: float, true_position: np.ndarray) -> None:
+        """Start with one delivered frame (the view before the trial starts)."""
+        self._pending.clear()
+        self._next_capture = time_s + self.period
+        self.estimate = self._measure(true_position)
+
+    def _measure(self, true_position: np.ndarray) -> np.ndarray:
+        noise = self.rng.normal(0.0, self.noise, 3) if self.noise > 0 else np.zeros(3)
+        return np.asarray(true_position, dtype=float) + noise
+
+    def update(self, time_s: float, true_position: np.ndarray) -> np.ndarray:
+        """Capture when a frame is due, deliver frames whose latency has passed."""
+        if time_s + 1e-9 >= self._next_capture:
+            self._pending.append((self._next_capture + self.latency, self._measure(true_position)))
+            self._next_capture += self.period
+        while self._pending and self._pending[0][0] <= time_s + 1e-9:
+            self.estimate = self._pending.popleft()[1]
+        return self.estimate
