@@ -24,6 +24,7 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q -m slow
 
 bench: $(STAMP)
+	$(BIN)/handover-sim bench loop
 	$(BIN)/handover-sim robot --bench
 	$(BIN)/handover-sim bench policies
 	$(BIN)/handover-sim bench protocol
