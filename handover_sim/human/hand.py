@@ -23,6 +23,7 @@ import numpy as np
 
 from handover_sim import paths
 from handover_sim.errors import ModelError
+from handover_sim.robot import kernels
 
 #: Name prefix of the hand's elements in a composed scene.
 PREFIX = "human_"
@@ -250,6 +251,8 @@ class HumanHand:
         hand_bodies = {i for i in range(model.nbody) if _is_descendant(model, i, base)}
         self.hand_geoms = {g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies}
         self._mask_cache: dict[frozenset, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._last_geoms: set[int] | None = None
+        self._last_masks: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._contacts_key = None
         self._arrays = _NO_CONTACTS
         self._part_code = np.full(model.ngeom, -1, dtype=int)
@@ -271,6 +274,18 @@ class HumanHand:
         self._slide_act = self._arm_act[:3]
         self._slide_kv = -model.actuator_biasprm[self._slide_act, 2].copy()
         self._damping_scale = 1.0
+        # Buffers of the per-step touch (`touch`): reused every step, grown if a step
+        # has more contacts than any before.
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._touch_key = None
+        self._touch = np.zeros(kernels.TOUCH_SIZE)
+        self._touching_other = False
+        #: The touch of a step with no hand–object contact (Σ force is −0.0, as numpy's
+        #: negated empty sum).
+        self._no_touch = np.zeros(kernels.TOUCH_SIZE)
+        self._no_touch[kernels.TOUCH_FORCE] = -0.0
+        self._no_touch[kernels.TOUCH_MU] = math.inf
+        self._grow(64)
 
     # --------------------------------------------------------------------- commands
 
@@ -282,9 +297,9 @@ class HumanHand:
 
     def apply(self, command: HandCommand) -> None:
         """Write the command into ``data.ctrl`` (clipped to the actuators' ranges)."""
-        ctrl = np.concatenate([np.asarray(command.target_pos_m) - self.rest_pos_m, command.target_rpy_rad])
-        self.data.ctrl[self._arm_act] = np.clip(ctrl, self._ctrl_lo, self._ctrl_hi)
-        self.data.ctrl[self._pad_act] = np.clip(command.pad_force_n, self._pad_lo, self._pad_hi)
+        kernels.hand_ctrl(_vector(command.target_pos_m), self.rest_pos_m, _vector(command.target_rpy_rad),
+                          _vector(command.pad_force_n), self._ctrl_lo, self._ctrl_hi, self._pad_lo, self._pad_hi,
+                          self._arm_act, self._pad_act, self.data.ctrl)
         if command.damping_scale != self._damping_scale:
             self._damping_scale = float(command.damping_scale)
             self.model.actuator_biasprm[self._slide_act, 2] = -self._slide_kv * self._damping_scale
@@ -321,6 +336,8 @@ class HumanHand:
 
     def _masks(self, object_geoms: set[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms."""
+        if object_geoms is self._last_geoms:  # the trial asks with the same set every step
+            return self._last_masks
         key = frozenset(object_geoms)
         cached = self._mask_cache.get(key)
         if cached is None:
@@ -332,6 +349,7 @@ class HumanHand:
             obj = np.zeros(n, bool)
             obj[list(object_geoms)] = True
             cached = self._mask_cache[key] = (part, hand, obj)
+        self._last_geoms, self._last_masks = object_geoms, cached
         return cached
 
     def contact_arrays(self, object_geoms: set[int]) -> "ContactArrays":
@@ -395,6 +413,50 @@ class HumanHand:
             local[k] = f6[:3]
         return local
 
+    def _grow(self, size: int) -> None:
+        self._select = np.zeros(size, np.int64)
+        self._forward = np.zeros(size, np.bool_)
+        self._local = np.zeros((size, 3))
+        self._scratch = np.zeros(size)
+
+    def touch(self, object_geoms: set[int]) -> np.ndarray:
+        """This step's hand–object touch as one vector (layout ``kernels.TOUCH_*``: normal
+        force per part and per finger pad, Σ force on the object, the firm-grasp pushes
+        P_T and P_F, the least friction, the contact counts); the same numbers as
+        `contact_arrays` summed, computed once per step in one pass over the contacts.
+        The vector is reused: copy what must outlive the step."""
+        masks = self._masks(object_geoms)
+        data = self.data
+        key = (data.time, id(masks))
+        if self._touch_key == key:
+            return self._touch
+        self._touch_key = key
+        ncon = data.ncon
+        if not ncon:
+            self._touch[:] = self._no_touch
+            self._touching_other = False
+            return self._touch
+        _, hand, obj = masks
+        contact = data.contact
+        geom = contact.geom
+        if ncon > self._select.size:
+            self._grow(2 * ncon)
+        n, self._touching_other = kernels.hand_select(geom, self._part_code, hand, obj, self._select, self._forward)
+        if not n:
+            self._touch[:] = self._no_touch
+            return self._touch
+        local = self._local
+        if self._elliptic:
+            kernels.elliptic_local_forces(n, self._select, contact.efc_address, contact.dim, data.efc_force, local)
+        else:
+            f6 = np.zeros(6)
+            for k in range(n):
+                mujoco.mj_contactForce(self.model, data, int(self._select[k]), f6)
+                local[k] = f6[:3]
+        kernels.hand_touch(n, self._select, self._forward, geom, contact.frame, contact.friction, local,
+                           self._part_code, self._index_geom, self._middle_geom, self._scratch, self._touch)
+        return self._touch
+
     def touching_other(self, object_geoms: set[int]) -> bool:
         ncon = self.data.ncon
         if not ncon:
@@ -408,28 +470,33 @@ class HumanHand:
     def sense(self, object_body: int | str, t_s: float, *, object_geoms: set[int] | None = None) -> HumanSense:
         """The human's touch at time ``t_s`` (pass ``object_geoms`` to skip the lookup)."""
         geoms = object_geoms if object_geoms is not None else self.object_geoms(object_body)
-        a = self.contact_arrays(geoms)
-        normal = a.normal_force_n
-        sums = np.bincount(a.part, weights=normal, minlength=3) if normal.size else np.zeros(3)
-        index_n = float(normal[a.geom == self._index_geom].sum())
-        middle_n = float(normal[a.geom == self._middle_geom].sum())
-        total = -a.force_n.sum(axis=0)
+        touch = self.touch(geoms)
         body = self.model.body(object_body).id if isinstance(object_body, str) else int(object_body)
-        return HumanSense(
+        data = self.data
+        palm, thumb, finger, index, middle = touch[:5].tolist()
+        # Built without the frozen dataclass's __init__ (14 object.__setattr__ calls, as
+        # much as the rest of this method at 1 kHz); tests/human/test_hand.py checks
+        # that every field is set and equal to the constructor's.
+        sense = object.__new__(HumanSense)
+        sense.__dict__.update(
             t_s=float(t_s),
-            grasp_pos_m=self.grasp_position(),
-            hand_xmat=self.hand_xmat(),
-            palm_n=float(sums[0]),
-            thumb_n=float(sums[1]),
-            finger_n=float(sums[2]),
-            index_n=index_n,
-            middle_n=middle_n,
-            force_on_hand_n=total,
-            object_pos_m=self.data.xpos[body].copy(),
-            object_xmat=self.data.xmat[body].reshape(3, 3).copy(),
-            touching_other=self.touching_other(geoms),
-            pad_closure_m=self.pad_closure_m(),
+            grasp_pos_m=data.site_xpos[self._grasp_site].copy(),
+            hand_xmat=data.xmat[self._hand_body].reshape(3, 3).copy(),
+            palm_n=palm, thumb_n=thumb, finger_n=finger, index_n=index, middle_n=middle,
+            force_on_hand_n=touch[kernels.TOUCH_FORCE].copy(),
+            object_pos_m=data.xpos[body].copy(),
+            object_xmat=data.xmat[body].reshape(3, 3).copy(),
+            touching_other=self._touching_other,
+            pad_closure_m=data.qpos[self._pad_qadr].copy(),
         )
+        return sense
+
+
+def _vector(values) -> np.ndarray:
+    """A float64 array for the kernels (commands are usually one already)."""
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        return values
+    return np.asarray(values, dtype=np.float64)
 
 
 def _is_descendant(model: mujoco.MjModel, body: int, root: int) -> bool:

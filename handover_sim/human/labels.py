@@ -34,7 +34,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from handover_sim.human.hand import PART_NAMES, HumanHand
+from handover_sim.human.hand import HumanHand
+from handover_sim.robot import kernels
 
 GRAVITY_M_PER_S2 = 9.81
 #: Largest angle between the thumb's push and the reversed fingers' push (deg).
@@ -43,6 +44,8 @@ MAX_OPPOSITION_ANGLE_DEG = 60.0
 DROP_DISTANCE_M = 0.05
 #: Settle window after the release (s).
 SETTLE_S = 1.0
+#: The part of `HumanHand.touch` the firm-grasp label keeps: P_T, P_F, µ, counts.
+_ROW = slice(kernels.TOUCH_PUSH_THUMB.start, kernels.TOUCH_COUNTS.stop)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -67,17 +70,12 @@ def _object_id(model: mujoco.MjModel, obj: int | str) -> int:
     return model.body(obj).id if isinstance(obj, str) else int(obj)
 
 
-def _pushes(model: mujoco.MjModel, data: mujoco.MjData, body: int, hand: HumanHand, geoms: set[int]):
-    a = hand.contact_arrays(geoms)
-    pressing = a.normal_force_n > 0
-    thumb = pressing & (a.part == PART_NAMES.index("thumb"))
-    finger = pressing & (a.part == PART_NAMES.index("finger"))
-    weighted = a.normal_force_n[:, None] * a.normal
-    p_t, p_f = weighted[thumb].sum(axis=0), weighted[finger].sum(axis=0)
-    both = thumb | finger
-    mu = float(a.friction[both].min()) if both.any() else math.inf
-    counts = (int(thumb.sum()), int(finger.sum()), int((a.part == PART_NAMES.index("palm")).sum()))
-    return p_t, p_f, mu, counts
+def _pushes(hand: HumanHand, geoms: set[int]):
+    """P_T, P_F, µ and the contact counts of this step (`HumanHand.touch`)."""
+    touch = hand.touch(geoms)
+    counts = tuple(int(c) for c in touch[kernels.TOUCH_COUNTS])
+    return (touch[kernels.TOUCH_PUSH_THUMB].copy(), touch[kernels.TOUCH_PUSH_FINGER].copy(),
+            float(touch[kernels.TOUCH_MU]), counts)
 
 
 def _decide(p_t: np.ndarray, p_f: np.ndarray, mu: float, weight: float, counts) -> FirmGraspDetails:
@@ -106,7 +104,7 @@ def is_firm_grasp_ground_truth(
     of a trial prefer ``FirmGraspLabeler``, which averages the pushes over 20 ms.
     """
     body = _object_id(model, obj)
-    p_t, p_f, mu, counts = _pushes(model, data, body, hand, hand.object_geoms(body))
+    p_t, p_f, mu, counts = _pushes(hand, hand.object_geoms(body))
     details = _decide(p_t, p_f, mu, float(model.body_subtreemass[body]) * GRAVITY_M_PER_S2, counts)
     return details.firm, details
 
@@ -123,20 +121,27 @@ class FirmGraspLabeler:
         self.geoms = hand.object_geoms(self.body)
         self.weight_n = float(model.body_subtreemass[self.body]) * GRAVITY_M_PER_S2
         self.n = max(1, int(round(window_s / model.opt.timestep)))
-        self._rows: list[tuple[np.ndarray, np.ndarray, float, tuple[int, int, int]]] = []
+        # The window as a ring of rows [P_T, P_F, µ, counts] (the touch vector's tail),
+        # oldest first from `_next` once full.
+        self._ring = np.zeros((self.n, _ROW.stop - _ROW.start))
+        self._next = 0
+        self._filled = 0
 
     def update(self, data: mujoco.MjData) -> None:
-        self._rows.append(_pushes(self.model, data, self.body, self.hand, self.geoms))
-        if len(self._rows) > self.n:
-            self._rows.pop(0)
+        self._ring[self._next] = self.hand.touch(self.geoms)[_ROW]
+        self._next = (self._next + 1) % self.n
+        self._filled = min(self._filled + 1, self.n)
 
     def label(self) -> tuple[bool, FirmGraspDetails]:
-        if not self._rows:
+        if not self._filled:
             raise ValueError("FirmGraspLabeler.label() before any update()")
-        p_t = np.mean([r[0] for r in self._rows], axis=0)
-        p_f = np.mean([r[1] for r in self._rows], axis=0)
-        mu = min(r[2] for r in self._rows)
-        details = _decide(p_t, p_f, mu, self.weight_n, self._rows[-1][3])
+        order = np.arange(self._next - self._filled, self._next) % self.n
+        rows = self._ring[order]
+        p_t = np.mean(rows[:, 0:3], axis=0)
+        p_f = np.mean(rows[:, 3:6], axis=0)
+        mu = float(rows[:, 6].min())
+        counts = tuple(int(c) for c in rows[-1, 7:10])
+        details = _decide(p_t, p_f, mu, self.weight_n, counts)
         return details.firm, details
 
 

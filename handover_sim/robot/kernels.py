@@ -123,3 +123,195 @@ def observer_step(force_world: np.ndarray, force: np.ndarray, reference: np.ndar
         for j in range(7):
             momentum += momentum_map[i, j] * qvel[j]
         force[i] = gain * (momentum - reference[i])
+
+
+# ----------------------------------------------------------------- the human hand's touch
+# `HumanHand.sense` and `FirmGraspLabeler.update` at 1 kHz (see `handover_sim.human.hand`):
+# one pass over the step's contacts instead of a few dozen numpy calls on small arrays.
+# The sums keep numpy's order (bincount and axis-0 sums run in contact order, a 1-D
+# `sum` is numpy's pairwise sum), so the results are bit-identical to the numpy code.
+
+#: Layout of the `out` vector of `hand_touch`.
+TOUCH_PARTS = slice(0, 3)  # summed normal force on palm, thumb, fingers (N)
+TOUCH_INDEX, TOUCH_MIDDLE = 3, 4  # normal force on each finger pad alone (N)
+TOUCH_FORCE = slice(5, 8)  # Σ contact force of the hand on the object (world, N)
+TOUCH_PUSH_THUMB = slice(8, 11)  # P_T = Σ N n over pressing thumb contacts
+TOUCH_PUSH_FINGER = slice(11, 14)  # P_F, the same over the finger pads
+TOUCH_MU = 14  # smallest friction over pressing thumb/finger contacts (inf if none)
+TOUCH_COUNTS = slice(15, 18)  # pressing thumb, pressing finger, all palm contacts
+TOUCH_SIZE = 18
+
+
+@njit(cache=True)
+def _pairwise_block(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise sum of a[lo:lo+n] for n ≤ 128: sequential below 8 elements, else 8
+    interleaved partial sums combined as a tree, then the remainder."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a: np.ndarray, n: int) -> float:
+    """numpy's pairwise summation of a[:n] (`np.add.reduce` on a contiguous float64): above
+    128 elements the halves (the first a multiple of 8) are summed apart and added. Without
+    recursion (numba's cache mishandles recursive functions): a stack of tasks, each a
+    range to sum or (lo = −1) an addition of the last two partial sums."""
+    if n <= 128:
+        return _pairwise_block(a, 0, n)
+    task_lo = np.empty(128, np.int64)
+    task_n = np.empty(128, np.int64)
+    values = np.empty(64)
+    tasks, nvalues = 1, 0
+    task_lo[0], task_n[0] = 0, n
+    while tasks:
+        tasks -= 1
+        lo, m = task_lo[tasks], task_n[tasks]
+        if lo < 0:
+            nvalues -= 1
+            values[nvalues - 1] = values[nvalues - 1] + values[nvalues]
+        elif m <= 128:
+            values[nvalues] = _pairwise_block(a, lo, m)
+            nvalues += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            task_lo[tasks], task_n[tasks] = -1, 0
+            task_lo[tasks + 1], task_n[tasks + 1] = lo + half, m - half
+            task_lo[tasks + 2], task_n[tasks + 2] = lo, half
+            tasks += 3
+    return values[0]
+
+
+@njit(cache=True)
+def hand_select(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray,
+                select: np.ndarray, forward: np.ndarray) -> tuple[int, bool]:
+    """The contacts between a hand collision geom (`part_code` ≥ 0) and the object: their
+    indices into `select`, whether the hand is geom1 into `forward`; also whether any hand
+    geom touches something that is neither the object nor the hand. Returns (count, other)."""
+    n = 0
+    other = False
+    for i in range(geom.shape[0]):
+        g1, g2 = geom[i, 0], geom[i, 1]
+        if part_code[g1] >= 0 and obj[g2]:
+            select[n] = i
+            forward[n] = True
+            n += 1
+        elif part_code[g2] >= 0 and obj[g1]:
+            select[n] = i
+            forward[n] = False
+            n += 1
+        if (hand[g1] and not (obj[g2] or hand[g2])) or (hand[g2] and not (obj[g1] or hand[g1])):
+            other = True
+    return n, other
+
+
+@njit(cache=True)
+def hand_touch(n: int, select: np.ndarray, forward: np.ndarray, geom: np.ndarray, frame: np.ndarray,
+               friction: np.ndarray, local: np.ndarray, part_code: np.ndarray, index_geom: int,
+               middle_geom: int, scratch: np.ndarray, out: np.ndarray) -> None:
+    """Sums over the `n` selected hand–object contacts into `out` (layout TOUCH_*).
+
+    `local` holds each selected contact's force in its contact frame (normal, tangent,
+    tangent: geom1 on geom2), `frame` MuJoCo's contact frames (rows: normal, tangents)."""
+    for i in range(TOUCH_SIZE):
+        out[i] = 0.0
+    out[TOUCH_MU] = math.inf
+    n_index = 0
+    for k in range(n):
+        c = select[k]
+        sign = 1.0 if forward[k] else -1.0
+        hand_geom = geom[c, 0] if forward[k] else geom[c, 1]
+        part = part_code[hand_geom]
+        normal_force = local[k, 0]
+        out[part] += normal_force
+        for i in range(3):
+            f = (frame[c, i] * local[k, 0] + frame[c, 3 + i] * local[k, 1]) + frame[c, 6 + i] * local[k, 2]
+            out[5 + i] += sign * f
+        if part == 0:
+            out[17] += 1.0
+        elif normal_force > 0.0:
+            base = 8 if part == 1 else 11
+            for i in range(3):
+                out[base + i] += normal_force * (sign * frame[c, i])
+            out[15 if part == 1 else 16] += 1.0
+            mu = friction[c, 0]
+            if mu < out[TOUCH_MU]:
+                out[TOUCH_MU] = mu
+        if hand_geom == index_geom:
+            scratch[n_index] = normal_force
+            n_index += 1
+    out[TOUCH_INDEX] = _pairwise_sum(scratch, n_index)
+    n_middle = 0
+    for k in range(n):
+        c = select[k]
+        if (geom[c, 0] if forward[k] else geom[c, 1]) == middle_geom:
+            scratch[n_middle] = local[k, 0]
+            n_middle += 1
+    out[TOUCH_MIDDLE] = _pairwise_sum(scratch, n_middle)
+    for i in range(3):
+        out[5 + i] = -out[5 + i]
+
+
+@njit(cache=True)
+def elliptic_local_forces(n: int, select: np.ndarray, address: np.ndarray, dim: np.ndarray,
+                          efc_force: np.ndarray, local: np.ndarray) -> None:
+    """Contact-frame forces of the selected contacts from `efc_force` (elliptic cones:
+    rows normal, tangent, tangent; no rows → zero)."""
+    for k in range(n):
+        c = select[k]
+        a = address[c]
+        if a < 0:
+            local[k, 0] = local[k, 1] = local[k, 2] = 0.0
+            continue
+        local[k, 0] = efc_force[a]
+        if dim[c] >= 3:
+            local[k, 1] = efc_force[a + 1]
+            local[k, 2] = efc_force[a + 2]
+        else:
+            local[k, 1] = local[k, 2] = 0.0
+
+
+@njit(cache=True)
+def hand_ctrl(target: np.ndarray, rest: np.ndarray, rpy: np.ndarray, pad_force: np.ndarray,
+              lo: np.ndarray, hi: np.ndarray, pad_lo: np.ndarray, pad_hi: np.ndarray,
+              arm_act: np.ndarray, pad_act: np.ndarray, ctrl: np.ndarray) -> None:
+    """`HumanHand.apply`: ctrl = clip([target − rest, rpy]) and clip(pad forces), as np.clip
+    (NaN passes through)."""
+    for i in range(6):
+        v = target[i] - rest[i] if i < 3 else rpy[i - 3]
+        v = _clip(v, lo[i], hi[i])
+        ctrl[arm_act[i]] = v
+    for i in range(3):
+        ctrl[pad_act[i]] = _clip(pad_force[i], pad_lo[i], pad_hi[i])
+
+
+@njit(cache=True)
+def _clip(v: float, lo: float, hi: float) -> float:
+    """np.clip for one value: maximum then minimum, NaN propagating."""
+    if v < lo:
+        v = lo
+    if v > hi:
+        v = hi
+    return v

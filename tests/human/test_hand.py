@@ -234,3 +234,120 @@ def test_damping_scale_multiplies_the_arm_damping_only():
     np.testing.assert_array_equal(model.actuator_biasprm[ids[3:], 2], before[3:])
     hand.reset()
     np.testing.assert_allclose(model.actuator_biasprm[ids, 2], before)
+
+
+def _pinch_scene(box_half_y: float = 0.02):
+    """The hand at rest with a free box between its pads (no gravity: it waits for the
+    pads), a post at the side of the palm (for `touching_other`): the pads close on
+    the box, thumb, finger and palm contacts."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.001
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.gravity = [0.0, 0.0, 0.0]
+    add_human_hand(spec, PARAMS)
+    rest = np.add(PARAMS.shoulder_pos_m, PARAMS.rest_offset_m)
+    body = spec.worldbody.add_body(name="object", pos=list(rest))
+    body.add_freejoint(name="object_joint")
+    body.add_geom(name="object_box", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.02, box_half_y, 0.03], mass=0.2)
+    # A knob reaching the palm face (PALM_FACE_OFFSET_M towards +x: the palm faces −x).
+    body.add_geom(name="object_knob", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.012], pos=[0.025, 0.0, 0.0],
+                  mass=0.02)
+    spec.worldbody.add_geom(name="post", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.015],
+                            pos=list(rest + [PALM_FACE_OFFSET_M + 0.035, 0.0, 0.0]))
+    model = spec.compile()
+    return model, mujoco.MjData(model)
+
+
+def _touch_reference(hand: HumanHand, geoms: set[int]) -> dict[str, np.ndarray]:
+    """The numpy sums over `contact_arrays` that `HumanHand.touch` replaces."""
+    from handover_sim.human.hand import PART_NAMES
+
+    a = hand.contact_arrays(geoms)
+    normal = a.normal_force_n
+    sums = np.bincount(a.part, weights=normal, minlength=3) if normal.size else np.zeros(3)
+    pressing = normal > 0
+    thumb = pressing & (a.part == PART_NAMES.index("thumb"))
+    finger = pressing & (a.part == PART_NAMES.index("finger"))
+    weighted = normal[:, None] * a.normal
+    both = thumb | finger
+    return {
+        "parts": sums,
+        "index": np.array([normal[a.geom == hand._index_geom].sum()]),
+        "middle": np.array([normal[a.geom == hand._middle_geom].sum()]),
+        "force": -a.force_n.sum(axis=0),
+        "push_thumb": weighted[thumb].sum(axis=0),
+        "push_finger": weighted[finger].sum(axis=0),
+        "mu": np.array([a.friction[both].min() if both.any() else math.inf]),
+        "counts": np.array([thumb.sum(), finger.sum(), (a.part == PART_NAMES.index("palm")).sum()], float),
+    }
+
+
+def test_touch_is_bit_identical_to_the_numpy_sums_over_the_contacts():
+    """The one-pass kernel gives exactly (bit for bit) the numpy reductions it replaced,
+    step after step of a pinch with up to a dozen contacts, and `sense` reports them."""
+    from handover_sim.robot import kernels as k
+
+    model, data = _pinch_scene()
+    hand = HumanHand(model, data)
+    geoms = hand.object_geoms("object")
+    rest = hand.rest_command()
+    hand.apply(HandCommand(target_pos_m=rest.target_pos_m, target_rpy_rad=rest.target_rpy_rad,
+                           pad_force_n=np.array([4.0, 3.0, 3.0])))
+    seen = {"thumb": 0, "finger": 0, "palm": 0, "most": 0, "other": 0}
+    for step in range(600):
+        mujoco.mj_step(model, data)
+        touch = hand.touch(geoms)
+        ref = _touch_reference(hand, geoms)
+        got = {"parts": touch[k.TOUCH_PARTS], "index": touch[[k.TOUCH_INDEX]], "middle": touch[[k.TOUCH_MIDDLE]],
+               "force": touch[k.TOUCH_FORCE], "push_thumb": touch[k.TOUCH_PUSH_THUMB],
+               "push_finger": touch[k.TOUCH_PUSH_FINGER], "mu": touch[[k.TOUCH_MU]], "counts": touch[k.TOUCH_COUNTS]}
+        for name, value in ref.items():
+            assert got[name].tobytes() == value.tobytes(), (step, name, got[name], value)
+        sense = hand.sense("object", data.time, object_geoms=geoms)
+        assert sense.touching_other == HumanHand.touching_other(hand, geoms)
+        assert (sense.palm_n, sense.thumb_n, sense.finger_n) == tuple(ref["parts"])
+        seen["thumb"] += bool(touch[15])
+        seen["finger"] += bool(touch[16])
+        seen["palm"] += bool(touch[17])
+        seen["most"] = max(seen["most"], hand.contact_arrays(geoms).geom.size)
+        seen["other"] += sense.touching_other
+    # The test saw what it is meant to check: a squeeze from both sides, several contacts.
+    assert seen["thumb"] > 100 and seen["finger"] > 100 and seen["palm"] > 20 and seen["most"] >= 8, seen
+    assert seen["other"] > 100, seen
+
+
+def test_sense_sets_every_field_like_the_constructor():
+    """`sense` fills the frozen dataclass without its __init__: every field is there and
+    equal to what the constructor would hold."""
+    import dataclasses
+
+    from handover_sim.human.hand import HumanSense
+
+    model, data = _pinch_scene()
+    hand = HumanHand(model, data)
+    for _ in range(50):
+        mujoco.mj_step(model, data)
+    sense = hand.sense("object", data.time)
+    fields = [f.name for f in dataclasses.fields(HumanSense)]
+    assert sorted(sense.__dict__) == sorted(fields)
+    rebuilt = HumanSense(**{name: getattr(sense, name) for name in fields})
+    for name in fields:
+        assert np.array_equal(getattr(rebuilt, name), getattr(sense, name)), name
+        assert type(getattr(rebuilt, name)) is type(getattr(sense, name)), name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sense.palm_n = 1.0
+
+
+def test_apply_writes_clipped_targets_like_numpy():
+    model, data = _pinch_scene()
+    hand = HumanHand(model, data)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        target = hand.rest_pos_m + rng.normal(0.0, 0.5, 3)
+        rpy, pads = rng.normal(0.0, 3.0, 3), rng.normal(0.0, 50.0, 3)
+        hand.apply(HandCommand(target_pos_m=target, target_rpy_rad=rpy, pad_force_n=pads))
+        arm = np.clip(np.concatenate([target - hand.rest_pos_m, rpy]), hand._ctrl_lo, hand._ctrl_hi)
+        assert data.ctrl[hand._arm_act].tobytes() == arm.tobytes()
+        assert data.ctrl[hand._pad_act].tobytes() == np.clip(pads, hand._pad_lo, hand._pad_hi).tobytes()
+    hand.apply(HandCommand(target_pos_m=[0.0, 0.0, 0.0], target_rpy_rad=(0.0, 0.1, 0.0), pad_force_n=[1, 2, 3]))
+    assert data.ctrl[hand._pad_act].tolist() == [1.0, 2.0, 3.0]

@@ -71,3 +71,10 @@ def test_sensing_kernels_match_numpy():
     kernels.observer_step(world, force, reference, weight_dt, mmap, qvel, 0.001, 50.0)
     np.testing.assert_allclose(reference, expected_ref)
     np.testing.assert_allclose(force, expected_force)
+
+
+def test_pairwise_sum_is_numpys_sum_bit_for_bit():
+    rng = np.random.default_rng(4)
+    for n in [*range(0, 300), 1000, 5000]:
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-3, 3, n)
+        assert kernels._pairwise_sum(a, n) == a.sum(), n
