@@ -286,6 +286,13 @@ class HumanHand:
         self._no_touch[kernels.TOUCH_FORCE] = -0.0
         self._no_touch[kernels.TOUCH_MU] = math.inf
         self._grow(64)
+        # Views into `data` of what `sense` copies every step (MjData's buffers never move).
+        self._grasp_view = data.site_xpos[self._grasp_site]
+        self._hand_xmat_view = data.xmat[self._hand_body].reshape(3, 3)
+        pads = self._pad_qadr
+        contiguous = bool(np.all(np.diff(pads) == 1))
+        self._pad_view = data.qpos[pads[0]:pads[-1] + 1] if contiguous else None
+        self._body_views: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # --------------------------------------------------------------------- commands
 
@@ -472,7 +479,10 @@ class HumanHand:
         geoms = object_geoms if object_geoms is not None else self.object_geoms(object_body)
         touch = self.touch(geoms)
         body = self.model.body(object_body).id if isinstance(object_body, str) else int(object_body)
-        data = self.data
+        views = self._body_views.get(body)
+        if views is None:
+            views = self._body_views[body] = (self.data.xpos[body], self.data.xmat[body].reshape(3, 3))
+        pads = self._pad_view if self._pad_view is not None else self.data.qpos[self._pad_qadr]
         palm, thumb, finger, index, middle = touch[:5].tolist()
         # Built without the frozen dataclass's __init__ (14 object.__setattr__ calls, as
         # much as the rest of this method at 1 kHz); tests/human/test_hand.py checks
@@ -480,14 +490,14 @@ class HumanHand:
         sense = object.__new__(HumanSense)
         sense.__dict__.update(
             t_s=float(t_s),
-            grasp_pos_m=data.site_xpos[self._grasp_site].copy(),
-            hand_xmat=data.xmat[self._hand_body].reshape(3, 3).copy(),
+            grasp_pos_m=self._grasp_view.copy(),
+            hand_xmat=self._hand_xmat_view.copy(),
             palm_n=palm, thumb_n=thumb, finger_n=finger, index_n=index, middle_n=middle,
             force_on_hand_n=touch[kernels.TOUCH_FORCE].copy(),
-            object_pos_m=data.xpos[body].copy(),
-            object_xmat=data.xmat[body].reshape(3, 3).copy(),
+            object_pos_m=views[0].copy(),
+            object_xmat=views[1].copy(),
             touching_other=self._touching_other,
-            pad_closure_m=data.qpos[self._pad_qadr].copy(),
+            pad_closure_m=pads.copy(),
         )
         return sense
 

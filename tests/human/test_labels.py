@@ -61,3 +61,33 @@ def test_drop_detector_free_fall_and_floor():
     assert fall.dropped and fall.reason == "fell_from_hand"
     assert fall.t_dropped == pytest.approx(np.sqrt(2 * 0.05 / 9.81), abs=0.003)
     assert land.dropped and land.reason == "floor" and land.t_dropped < 0.1
+
+
+def test_labeler_window_is_the_mean_of_the_last_20_ms_of_pushes():
+    """The ring buffer of FirmGraspLabeler gives what a list of the last n steps' pushes
+    gives (oldest first), bit for bit, also after it wrapped around many times."""
+    from handover_sim.human.hand import HandCommand
+    from handover_sim.human.labels import FirmGraspLabeler, _pushes
+    from tests.human.test_hand import _pinch_scene
+
+    model, data = _pinch_scene()
+    hand = HumanHand(model, data)
+    rest = hand.rest_command()
+    hand.apply(HandCommand(target_pos_m=rest.target_pos_m, target_rpy_rad=rest.target_rpy_rad,
+                           pad_force_n=np.array([4.0, 3.0, 3.0])))
+    labeler = FirmGraspLabeler(model, "object", hand)
+    geoms = hand.object_geoms("object")
+    rows = []
+    for step in range(400):
+        mujoco.mj_step(model, data)
+        labeler.update(data)
+        rows = (rows + [_pushes(hand, geoms)])[-labeler.n:]
+        if step in (3, 250, 399):
+            firm, details = labeler.label()
+            p_t = np.mean([r[0] for r in rows], axis=0)
+            p_f = np.mean([r[1] for r in rows], axis=0)
+            assert details.thumb_push_n.tobytes() == p_t.tobytes()
+            assert details.finger_push_n.tobytes() == p_f.tobytes()
+            assert details.friction == min(r[2] for r in rows) or not np.isfinite(min(r[2] for r in rows))
+            assert (details.n_thumb_contacts, details.n_finger_contacts, details.n_palm_contacts) == rows[-1][3]
+    assert firm and details.squeeze_n > 1.0  # the pinch holds the 0.22 kg box
