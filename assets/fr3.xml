@@ -186,6 +186,24 @@
   <contact>
     <exclude name="exclude_hand_link7" body1="hand" body2="fr3_link7"/>
     <exclude name="exclude_hand_ft_mount" body1="hand" body2="ft_mount"/>
+    <!-- The robot never touches the world's own geoms (the table it stands on, the floor
+         0.75 m below its base): the floor is out of the arm's reach (0.855 m from the
+         shoulder at 0.333 m), and the policies' targets are clipped to the workspace box
+         (x ≥ 0.5 m, z ≥ 0.27 m), far from the table top (x ≤ 0.2 m, z = 0). Excluding
+         these pairs only saves their collision tests (a capsule or box against a plane
+         every step, link 1 against the table box): no contact between them was ever
+         made, so results are bit-identical (issue 15). -->
+    <exclude name="exclude_world_link1" body1="world" body2="fr3_link1"/>
+    <exclude name="exclude_world_link2" body1="world" body2="fr3_link2"/>
+    <exclude name="exclude_world_link3" body1="world" body2="fr3_link3"/>
+    <exclude name="exclude_world_link4" body1="world" body2="fr3_link4"/>
+    <exclude name="exclude_world_link5" body1="world" body2="fr3_link5"/>
+    <exclude name="exclude_world_link6" body1="world" body2="fr3_link6"/>
+    <exclude name="exclude_world_link7" body1="world" body2="fr3_link7"/>
+    <exclude name="exclude_world_ft_mount" body1="world" body2="ft_mount"/>
+    <exclude name="exclude_world_hand" body1="world" body2="hand"/>
+    <exclude name="exclude_world_left_finger" body1="world" body2="left_finger"/>
+    <exclude name="exclude_world_right_finger" body1="world" body2="right_finger"/>
   </contact>
 
   <tendon>

@@ -22,7 +22,12 @@
   <worldbody>
     <light name="key_light" pos="0.5 -1 2.5" dir="-0.2 0.4 -1" directional="true"/>
     <light name="fill_light" pos="-1 1 2" dir="0.5 -0.5 -1" directional="true" diffuse="0.3 0.3 0.3"/>
-    <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -0.75" material="grid"/>
+    <!-- Floor: contype 4 (no other geom has it) with conaffinity 1, so it collides only
+         with geoms whose contype has bit 1 (objects, gripper; the gripper's pairs with the
+         world are excluded in fr3.xml), not with the human's hand (contype 2): with its
+         slides at their lowest (z − 0.7 m) the hand stays 0.3 m above the floor (issue
+         15: a plane test per hand geom per step saved, results bit-identical). -->
+    <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -0.75" material="grid" contype="4" conaffinity="1"/>
     <geom name="table" type="box" size="0.3 0.3 0.375" pos="-0.1 0 -0.375" rgba="0.5 0.45 0.4 1"/>
   </worldbody>
 </mujoco>
