@@ -29,6 +29,8 @@ OBJECTS = ("toothbrush", "mug", "bleach_cleanser")
 #: The clock: this process's CPU time, not wall time: the machine is shared (2 cores, other
 #: jobs), and a descheduled process would charge the wait to whichever side was running.
 _clock = time.process_time
+#: Simulated time of the uncounted warm-up trial (s).
+WARM_UP_S = 0.3
 #: Steps between snapshots, and bare steps timed from each (0.1 s at 1 kHz).
 CHUNK = 100
 
@@ -108,6 +110,12 @@ def measure(spec, chunk: int = CHUNK):
 
 def run(args: argparse.Namespace) -> int:
     specs = trial_specs()
+    # Warm-up, not counted: imports and the numba kernels' cache load once per process
+    # (a protocol's worker pays it once, not per trial).
+    from dataclasses import replace
+
+    warm = specs[0]
+    measure(replace(warm, settings=replace(warm.settings, max_duration_s=WARM_UP_S)))
     print(f"trial loop vs bare mj_step from snapshots of the same trial every {CHUNK} steps "
           f"({EXPERIMENT}, {PARTICIPANT}); ms of CPU time per simulated second")
     print(f"{'trial':<40} {'outcome':<18} {'sim s':>6} {'loop ms':>8} {'bare ms':>8} {'ratio':>6}")

@@ -236,13 +236,13 @@ def test_damping_scale_multiplies_the_arm_damping_only():
     np.testing.assert_allclose(model.actuator_biasprm[ids, 2], before)
 
 
-def _pinch_scene(box_half_y: float = 0.02):
+def _pinch_scene(box_half_y: float = 0.02, cone: int = mujoco.mjtCone.mjCONE_ELLIPTIC):
     """The hand at rest with a free box between its pads (no gravity: it waits for the
     pads), a post at the side of the palm (for `touching_other`): the pads close on
     the box, thumb, finger and palm contacts."""
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.001
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.cone = cone
     spec.option.gravity = [0.0, 0.0, 0.0]
     add_human_hand(spec, PARAMS)
     rest = np.add(PARAMS.shoulder_pos_m, PARAMS.rest_offset_m)
@@ -282,12 +282,13 @@ def _touch_reference(hand: HumanHand, geoms: set[int]) -> dict[str, np.ndarray]:
     }
 
 
-def test_touch_is_bit_identical_to_the_numpy_sums_over_the_contacts():
+@pytest.mark.parametrize("cone", [mujoco.mjtCone.mjCONE_ELLIPTIC, mujoco.mjtCone.mjCONE_PYRAMIDAL])
+def test_touch_is_bit_identical_to_the_numpy_sums_over_the_contacts(cone):
     """The one-pass kernel gives exactly (bit for bit) the numpy reductions it replaced,
     step after step of a pinch with up to a dozen contacts, and `sense` reports them."""
     from handover_sim.robot import kernels as k
 
-    model, data = _pinch_scene()
+    model, data = _pinch_scene(cone=cone)
     hand = HumanHand(model, data)
     geoms = hand.object_geoms("object")
     rest = hand.rest_command()
