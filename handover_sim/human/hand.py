@@ -230,7 +230,12 @@ class HandCommand:
 
 
 class HumanHand:
-    """Run-time access to the hand in a compiled scene (names ``<prefix><element>``)."""
+    """Run-time access to the hand in a compiled scene (names ``<prefix><element>``).
+
+    Per step the trial calls `apply` (the agent's command into ``data.ctrl``) and `sense`
+    (what the human feels); `sense` and the firm-grasp labeler share `touch`, one pass of
+    a numba kernel over the step's contacts. `contact_arrays` / `contacts` give the same
+    contacts one by one (for tests, figures and checks)."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, *, prefix: str = PREFIX) -> None:
         self.model, self.data, self.prefix = model, data, prefix

@@ -1,11 +1,12 @@
 """The 1 kHz arithmetic of the controller and the sensing, compiled with numba.
 
 Each function is the per-step body of one class (`CartesianController.apply`,
-`ForceTorqueSensor.force_world`, `MomentumObserver.update`), written as plain loops
-over preallocated arrays so one call replaces a few dozen small numpy calls (the
-Python overhead of those dominated the loop). The classes keep the state and the
-slow-rate work; `tests/test_kernels.py` checks every kernel against a numpy/MuJoCo
-reference.
+`ForceTorqueSensor.force_world`, `MomentumObserver.update`, and the human hand's
+`HumanHand.touch` / `HumanHand.apply`), written as plain loops over preallocated arrays
+so one call replaces a few dozen small numpy calls (the Python overhead of those
+dominated the loop). The classes keep the state and the slow-rate work;
+`tests/robot/test_kernels.py` and `tests/human/test_hand.py` check the kernels against
+numpy/MuJoCo references (the hand's bit for bit).
 """
 
 from __future__ import annotations
