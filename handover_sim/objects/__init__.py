@@ -1,25 +1,18 @@
-"""The object library: catalogue, geometry and mass properties, MuJoCo bodies."""
+"""The object library: schema, catalogue, geometry and mass properties, MuJoCo bodies."""
 
-from handover_sim.objects.catalog import (
-    ContactSpec,
-    GraspSpec,
-    HumanGraspSpec,
-    ObjectSpec,
-    PartSpec,
-    get_object,
-    load_catalog,
-)
+from handover_sim.objects.catalog import get_object, load_catalog
+from handover_sim.objects.spec import ContactSpec, GraspSpec, HumanGraspSpec, ObjectSpec, PartSpec
 
 __all__ = [
+    "add_object_body",
+    "object_spec",
     "ContactSpec",
     "GraspSpec",
     "HumanGraspSpec",
     "ObjectSpec",
     "PartSpec",
-    "add_object_body",
     "get_object",
     "load_catalog",
-    "object_spec",
 ]
 
 

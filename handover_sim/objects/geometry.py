@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 from handover_sim import paths
-from handover_sim.objects.catalog import ObjectSpec, PartSpec
+from handover_sim.objects.spec import ObjectSpec, PartSpec
 
 #: Icosphere subdivisions of an ellipsoid mesh (642 vertices).
 _ELLIPSOID_SUBDIVISIONS = 3
@@ -36,6 +36,16 @@ class MassProperties:
     inertia_kg_m2: tuple[tuple[float, float, float], ...]
     #: Mass of each part (kg), in ``ObjectSpec.parts`` order.
     part_masses_kg: tuple[float, ...]
+
+    @property
+    def com(self) -> np.ndarray:
+        """Centre of mass as an array (m)."""
+        return np.array(self.com_m)
+
+    @property
+    def inertia(self) -> np.ndarray:
+        """3×3 inertia tensor about the centre of mass, object axes (kg m²)."""
+        return np.array(self.inertia_kg_m2)
 
     @property
     def principal_moments_kg_m2(self) -> np.ndarray:
@@ -148,7 +158,10 @@ def chord_m(obj: ObjectSpec, point: np.ndarray, axis: np.ndarray) -> tuple[float
     point = np.asarray(point, dtype=float)
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     intervals = []
-    for mesh in part_meshes(obj):
+    for part in obj.parts:
+        if not _line_meets_box(point, axis, *part.aabb_m()):
+            continue  # its interval would be empty: skip building its mesh
+        mesh = part_mesh(part, obj.mesh_sections)
         hull = mesh.convex_hull  # parts are convex: the hull's face planes bound the part
         offsets = np.einsum("ij,ij->i", hull.face_normals, hull.triangles[:, 0])
         lo, hi = -np.inf, np.inf
@@ -178,6 +191,19 @@ def chord_m(obj: ObjectSpec, point: np.ndarray, axis: np.ndarray) -> tuple[float
         if lo <= 1e-9 and hi >= -1e-9:
             return lo, hi
     raise ValueError(f"{obj.name}: point {point.tolist()} is not inside the object")
+
+
+def _line_meets_box(point: np.ndarray, axis: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the line ``point + t·axis`` passes through the box [lo, hi] (slab test)."""
+    t_lo, t_hi = -np.inf, np.inf
+    for k in range(3):
+        if abs(axis[k]) < 1e-12:
+            if not lo[k] - 1e-9 <= point[k] <= hi[k] + 1e-9:
+                return False
+            continue
+        a, b = sorted(((lo[k] - point[k]) / axis[k], (hi[k] - point[k]) / axis[k]))
+        t_lo, t_hi = max(t_lo, a), min(t_hi, b)
+    return t_lo <= t_hi + 1e-9
 
 
 def grasp_width_from_geometry_m(obj: ObjectSpec) -> float:

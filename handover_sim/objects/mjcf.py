@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from handover_sim.objects import geometry
-from handover_sim.objects.catalog import ObjectSpec, PartSpec
+from handover_sim.objects.geometry import mass_properties, visual_mesh
+from handover_sim.objects.spec import ObjectSpec, PartSpec
 
 #: Geom groups (menagerie convention): visual 2, collision 3.
 VISUAL_GROUP = 2
@@ -69,7 +69,7 @@ def add_object_body(
     for part in obj.parts:
         _add_part_geom(child, body, obj, part)
     if visual:
-        mesh = geometry.visual_mesh(obj)
+        mesh = visual_mesh(obj)
         child.add_mesh(
             name="_visual",
             uservert=mesh.vertices.ravel().tolist(),
@@ -111,7 +111,7 @@ def object_spec(obj: ObjectSpec, *, timestep_s: float = 0.001, drop_m: float = 0
 
 
 def _add_inertial(body: mujoco.MjsBody, obj: ObjectSpec) -> None:
-    props = obj.mass_properties
+    props = mass_properties(obj)
     inertia = np.array(props.inertia_kg_m2)
     body.explicitinertial = True
     body.mass = props.mass_kg

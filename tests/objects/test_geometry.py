@@ -44,20 +44,20 @@ def test_part_meshes_are_watertight_convex_and_inside_the_bounding_box(catalog):
 
 def test_total_mass_is_the_catalogue_mass(catalog):
     for name, obj in catalog.items():
-        props = obj.mass_properties
+        props = geometry.mass_properties(obj)
         assert props.mass_kg == pytest.approx(obj.mass_kg, rel=1e-12), name
         assert sum(props.part_masses_kg) == pytest.approx(obj.mass_kg, rel=1e-12), name
 
 
 def test_inertia_is_symmetric_positive_definite_and_physical(catalog):
     for name, obj in catalog.items():
-        inertia = obj.inertia
+        inertia = geometry.mass_properties(obj).inertia
         assert np.allclose(inertia, inertia.T, atol=1e-15), name
         moments = np.linalg.eigvalsh(inertia)
         assert moments[0] > 0, name
         assert moments[0] + moments[1] >= moments[2] * (1 - 1e-9), name  # triangle inequality
         lo, hi = obj.aabb_m()
-        assert np.all(obj.com_m > lo) and np.all(obj.com_m < hi), name
+        assert np.all(geometry.mass_properties(obj).com > lo) and np.all(geometry.mass_properties(obj).com < hi), name
 
 
 def test_mass_properties_match_mujocos_exact_primitives(catalog):
@@ -76,9 +76,9 @@ def test_mass_properties_match_mujocos_exact_primitives(catalog):
         rot = rot.reshape(3, 3)
         exact = rot @ np.diag(model.body_inertia[1]) @ rot.T
         assert model.body_mass[1] == pytest.approx(obj.mass_kg, rel=1e-9), name
-        assert np.abs(model.body_ipos[1] - obj.com_m).max() < 1e-5, name
+        assert np.abs(model.body_ipos[1] - geometry.mass_properties(obj).com).max() < 1e-5, name
         # 64 facets: a cylinder's axial inertia is 0.16 % low; allow 0.3 % of the largest moment
-        assert np.abs(exact - obj.inertia).max() < 0.003 * np.abs(exact).max(), name
+        assert np.abs(exact - geometry.mass_properties(obj).inertia).max() < 0.003 * np.abs(exact).max(), name
 
 
 def test_mass_properties_match_the_reference_csv(catalog, reference_rows):
@@ -86,12 +86,12 @@ def test_mass_properties_match_the_reference_csv(catalog, reference_rows):
         row = reference_rows[name]
         com = np.array([float(row["com_x_m"]), float(row["com_y_m"]), float(row["com_z_m"])])
         diagonal = np.array([float(row["ixx"]), float(row["iyy"]), float(row["izz"])])
-        relative = np.abs(np.diag(obj.inertia) / diagonal - 1)
+        relative = np.abs(np.diag(geometry.mass_properties(obj).inertia) / diagonal - 1)
         if name in REFERENCE_MODEL_DIFFERS:
-            assert np.abs(obj.com_m - com).max() < 0.005, name
+            assert np.abs(geometry.mass_properties(obj).com - com).max() < 0.005, name
             assert relative.max() < 0.25, name
         else:
-            assert np.abs(obj.com_m - com).max() < COM_TOL_M, name
+            assert np.abs(geometry.mass_properties(obj).com - com).max() < COM_TOL_M, name
             assert relative.max() < INERTIA_REL_TOL, (name, relative)
 
 
@@ -107,7 +107,7 @@ def test_rotated_offset_box_matches_the_closed_form(write_toml):
         size_m = [{0.1 * math.cos(angle) + 0.02 * math.sin(angle)}, {0.1 * math.sin(angle) + 0.02 * math.cos(angle)}, 0.06]
         friction = 0.5
         [object.grasp]
-        width_m = 0.02
+        width_m = {0.02 / math.sin(angle)}  # the 2 cm thick box's chord along x at 30°
         z_min_m = 0.02
         z_max_m = 0.04
         tcp_in_object_m = [0.01, 0.0, 0.03]
@@ -126,8 +126,8 @@ def test_rotated_offset_box_matches_the_closed_form(write_toml):
     m, a, b, c = 0.2, 0.1, 0.02, 0.06
     local = np.diag([m * (b**2 + c**2), m * (a**2 + c**2), m * (a**2 + b**2)]) / 12
     rot = np.array([[math.cos(angle), -math.sin(angle), 0], [math.sin(angle), math.cos(angle), 0], [0, 0, 1]])
-    np.testing.assert_allclose(obj.com_m, [0.01, 0.0, 0.03], atol=1e-12)
-    np.testing.assert_allclose(obj.inertia, rot @ local @ rot.T, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(geometry.mass_properties(obj).com, [0.01, 0.0, 0.03], atol=1e-12)
+    np.testing.assert_allclose(geometry.mass_properties(obj).inertia, rot @ local @ rot.T, rtol=1e-9, atol=1e-12)
 
 
 def test_pads_span_the_grasp_width_at_the_tcp(catalog):

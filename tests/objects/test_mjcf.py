@@ -46,11 +46,11 @@ def test_body_carries_the_catalogue_mass_properties_and_contact_settings():
     model = object_spec(obj).compile()
     body = model.body("object")
     assert body.mass[0] == pytest.approx(obj.mass_kg)
-    np.testing.assert_allclose(body.ipos, obj.com_m, atol=1e-12)
+    np.testing.assert_allclose(body.ipos, geometry.mass_properties(obj).com, atol=1e-12)
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, body.iquat)
     rot = rot.reshape(3, 3)
-    np.testing.assert_allclose(rot @ np.diag(body.inertia) @ rot.T, obj.inertia, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(rot @ np.diag(body.inertia) @ rot.T, geometry.mass_properties(obj).inertia, rtol=1e-6, atol=1e-12)
     assert model.joint("object_freejoint").type[0] == mujoco.mjtJoint.mjJNT_FREE
     for part in obj.parts:
         geom = model.geom(f"object_{part.name}")
@@ -153,7 +153,7 @@ def test_mesh_part_sits_where_its_vertices_say(write_toml):
         size_m = [0.04, 0.06, 0.05]
         friction = 0.5
         [object.grasp]
-        width_m = 0.04
+        width_m = 0.032  # the wedge's width along x at the TCP height
         z_min_m = 0.005
         z_max_m = 0.02
         tcp_in_object_m = [0.01, 0.0, 0.01]
@@ -169,7 +169,7 @@ def test_mesh_part_sits_where_its_vertices_say(write_toml):
     """)
     obj = get_object(str(path))
     # triangle (-0.01, 0), (0.03, 0), (-0.01, 0.05) in x-z extruded along y: centroid of the triangle
-    np.testing.assert_allclose(obj.com_m, [(-0.01 + 0.03 - 0.01) / 3, 0.0, 0.05 / 3], atol=1e-9)
+    np.testing.assert_allclose(geometry.mass_properties(obj).com, [(-0.01 + 0.03 - 0.01) / 3, 0.0, 0.05 / 3], atol=1e-9)
     model = object_spec(obj).compile()
     data = mujoco.MjData(model)
     for _ in range(500):
