@@ -3,8 +3,9 @@ errors that name the file, the entry and the field with its allowed values.
 
 Field types come from the dataclass annotations: ``float`` (ints accepted, finite),
 ``int``, ``bool``, ``str``, ``Literal[...]``, ``tuple[float, ...]``, ``X | None``, and
-nested dataclasses (a sub-table, built the same way; a dataclass may offer
-``from_mapping(data, file=...)`` to build itself, e.g. to merge with tuned defaults).
+nested dataclasses (a sub-table, built the same way; when the field has a default
+instance, a partial sub-table is merged onto it, so a ``[controller]`` table with one
+key keeps the policy's tuned values for the others).
 Every content reader (objects, participants, behaviours, policies, experiments) reads
 its files with `read_toml` and raises `ConfigError` for bad input.
 """
@@ -75,21 +76,31 @@ def build_config(cls: type[T], data: Mapping[str, Any], *, file: str | Path | No
         raise ConfigError(f"expected a table, got {data!r} ({type(data).__name__})", file=file, entry=entry,
                           field=prefix or None)
     hints = typing.get_type_hints(cls)
-    known = {f.name for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - known)
+    init_fields = [f for f in dataclasses.fields(cls) if f.init]
+    known = [f.name for f in init_fields]
+    unknown = [name for name in data if name not in known]
     if unknown:
-        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(known)}", file=file, entry=entry,
+        also = f" (also unknown: {', '.join(unknown[1:])})" if len(unknown) > 1 else ""
+        raise ConfigError(f"unknown field{also}; allowed: {', '.join(known)}", file=file, entry=entry,
                           field=at(unknown[0]))
-    kwargs = {name: _coerce(value, hints[name], at(name), file=file, entry=entry) for name, value in data.items()}
+    for f in init_fields:
+        if f.name not in data and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError("missing required field", file=file, entry=entry, field=at(f.name))
+    kwargs = {}
+    for f in init_fields:
+        if f.name not in data:
+            continue
+        base = None
+        if dataclasses.is_dataclass(hints[f.name]) and f.default_factory is not dataclasses.MISSING:
+            base = f.default_factory()  # a partial sub-table keeps the default's other values
+        kwargs[f.name] = _coerce(data[f.name], hints[f.name], at(f.name), file=file, entry=entry, base=base)
     try:
         return cls(**kwargs)
     except ConfigError as err:
         raise relocate(err, file=file, entry=entry, prefix=prefix) from None
-    except TypeError as err:  # a missing required field
-        raise ConfigError(str(err).split("__init__() ", 1)[-1], file=file, entry=entry, field=prefix or None) from None
 
 
-def _coerce(value: Any, hint: Any, name: str, *, file, entry) -> Any:
+def _coerce(value: Any, hint: Any, name: str, *, file, entry, base: Any = None) -> Any:
     def bad(expected: str) -> ConfigError:
         return ConfigError(f"expected {expected}, got {value!r} ({type(value).__name__})", file=file, entry=entry,
                            field=name)
@@ -103,11 +114,15 @@ def _coerce(value: Any, hint: Any, name: str, *, file, entry) -> Any:
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, Mapping):
             raise bad(f"a [{name}] table")
-        if hasattr(hint, "from_mapping"):
-            try:
-                return hint.from_mapping(value, file=None if file is None else str(file))
-            except ConfigError as err:
-                raise relocate(err, file=file, entry=entry) from None
+        if base is not None:
+            if not isinstance(value, Mapping):
+                raise bad(f"a [{name}] table")
+            merged = {f.name: dataclasses.asdict(base)[f.name] for f in dataclasses.fields(base) if f.init}
+            unknown = [k for k in value if k not in merged]
+            if unknown:  # reported by build_config, naming the field
+                return build_config(hint, value, file=file, entry=entry, prefix=name)
+            merged.update(value)
+            return build_config(hint, merged, file=file, entry=entry, prefix=name)
         return build_config(hint, value, file=file, entry=entry, prefix=name)
     if origin is Literal:
         allowed = typing.get_args(hint)

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
+from handover_sim.config import build_config
 from handover_sim.errors import ConfigError
 
 
@@ -43,7 +44,7 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"must be a positive finite number, got {value!r}", field=f.name)
 
     @property
@@ -53,17 +54,10 @@ class ControllerConfig:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, file: str | None = None) -> "ControllerConfig":
-        """Build from a TOML table, naming the file and field on bad input."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"unknown controller field(s) {unknown}; allowed: {sorted(known)}", file=file, entry="controller"
-            )
-        try:
-            return cls(**dict(data))
-        except ConfigError as err:
-            raise ConfigError(str(err).split(": ", 1)[-1], file=file, entry="controller", field=err.field) from None
+        """Build from a TOML table (fields not given: the DESIGN start values above),
+        naming the file and field on bad input. A policy file's ``[controller]`` table
+        is merged onto the policy's own default controller instead (``build_config``)."""
+        return build_config(cls, data, file=file, entry="controller")
 
 
 def pilot_tuned() -> ControllerConfig:

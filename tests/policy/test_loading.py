@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import replace
 from pathlib import Path
 
@@ -113,13 +115,19 @@ def test_module_class_spec_and_register(tmp_path: Path):
         ('method = "active_sensing"\nclear_window_on_contact = 1\n', "clear_window_on_contact"),
         ('method = "active_sensing"\nhorizon_s = 0.2525\n', "horizon_s"),
         ('method = "active_sensing"\ncontact_model_rate_hz = 300.0\n', "contact_model_rate_hz"),
-        ('method = "active_sensing"\n[controller]\nmax_velocity_mps = 0.0\n', "max_velocity_mps"),
-        ('method = "active_sensing"\n[controller]\nmax_velocity_mps = -0.1\n', "max_velocity_mps"),
+        ('method = "active_sensing"\n[controller]\nmax_velocity_mps = 0.0\n', "controller.max_velocity_mps"),
+        ('method = "active_sensing"\n[controller]\nmax_velocity_mps = -0.1\n', "controller.max_velocity_mps"),
         ('method = "force_thr"\nrelease_force_n = -1.0\n', "release_force_n"),
         ('method = "force_thr"\ncontact_hold = "grab"\n', "contact_hold"),
         ('method = "weight_thr"\nrelease_load_fraction = 1.5\n', "release_load_fraction"),
         ('method = "weight_thr"\nrelease_check_rate_hz = 2000.0\n', "release_check_rate_hz"),
         ('method = "weight_thr"\ncontroller = 3\n', "controller"),
+        ('method = "force_thr"\nrelease_force_n = true\n', "release_force_n"),
+        ('method = "force_thr"\n[controller]\nposition_gain_per_s = true\n', "controller.position_gain_per_s"),
+        ('method = "force_thr"\nrelease_check_rate_hz = 333.0\n', "release_check_rate_hz"),
+        ('method = "weight_thr"\ndecision_rate_hz = 3.0\n', "decision_rate_hz"),
+        ('method = "active_sensing"\nfirmness_rate_hz = 333.0\n', "firmness_rate_hz"),
+        ('method = "active_sensing"\nplanner_rate_hz = 7.0\n', "planner_rate_hz"),
     ],
 )
 def test_bad_files_name_file_and_field(tmp_path: Path, body: str, field: str):
@@ -135,7 +143,7 @@ def test_bad_files_name_file_and_field(tmp_path: Path, body: str, field: str):
 def test_unknown_controller_field_and_bad_toml(tmp_path: Path):
     path = tmp_path / "bad.toml"
     path.write_text('method = "force_thr"\n[controller]\ngain = 3\n')
-    with pytest.raises(ConfigError, match="unknown controller field") as err:
+    with pytest.raises(ConfigError, match="field 'controller.gain': unknown field; allowed: reference_cutoff_hz") as err:
         load_policy(path)
     assert err.value.file == str(path)
     path.write_text('method = "force_thr\n')
@@ -156,3 +164,20 @@ def test_policy_rejects_wrong_config_type():
     with pytest.raises(TypeError):
         ActiveSensing(ForceThrConfig())
     np.testing.assert_equal(ActiveSensing().config.prior_mean_nspm, (0.0, 0.0))
+
+
+def test_a_partial_controller_table_keeps_the_tuned_values(tmp_path: Path):
+    from handover_sim.robot.controller_config import pilot_tuned
+
+    path = tmp_path / "one_gain.toml"
+    path.write_text('method = "force_thr"\n[controller]\nmax_velocity_mps = 0.2\n')
+    _, config = load_policy_config(path)
+    assert config.controller == dataclasses.replace(pilot_tuned(), max_velocity_mps=0.2)
+    assert config.controller.velocity_damping_per_s == 100.0  # tuned, not the DESIGN start 30
+
+
+def test_shipped_policies_resolve_to_the_tuned_controller():
+    from handover_sim.robot.controller_config import pilot_tuned
+
+    for name in ("active_sensing", "force_thr", "weight_thr"):
+        assert load_policy_config(name)[1].controller == pilot_tuned(), name

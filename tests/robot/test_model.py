@@ -57,7 +57,7 @@ def test_non_positive_controller_gain_is_rejected(field):
 
 
 def test_controller_table_with_unknown_field_names_file():
-    with pytest.raises(ConfigError, match=r"policy.toml: controller: unknown controller field"):
+    with pytest.raises(ConfigError, match=r"policy.toml: controller: field .gain.: unknown field"):
         ControllerConfig.from_mapping({"gain": 3.0}, file="policy.toml")
 
 

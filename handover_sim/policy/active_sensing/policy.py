@@ -70,12 +70,10 @@ class ActiveSensingConfig:
         for name in ("contact_model_rate_hz", "firmness_rate_hz", "planner_rate_hz"):
             value = getattr(self, name)
             check(0 < value <= _STEP_RATE_HZ, name, f"must be in (0, {_STEP_RATE_HZ:g}] Hz, got {value}")
+            steps = _STEP_RATE_HZ / value
+            check(abs(steps - round(steps)) < 1e-9, name,
+                  f"must divide the {_STEP_RATE_HZ:g} Hz control loop (e.g. 1000, 200, 50, 10 Hz), got {value}")
         per_sample = _STEP_RATE_HZ / self.contact_model_rate_hz
-        check(
-            abs(per_sample - round(per_sample)) < 1e-9,
-            "contact_model_rate_hz",
-            f"must divide the {_STEP_RATE_HZ:g} Hz step rate (the planner samples u at it), got {self.contact_model_rate_hz}",
-        )
         check(self.window_samples >= 1, "window_samples", f"must be ≥ 1, got {self.window_samples}")
         check(self.noise_variance_n2 > 0, "noise_variance_n2", f"must be > 0 N², got {self.noise_variance_n2}")
         check(all(s > 0 for s in self.prior_std_nspm), "prior_std_nspm", f"must be > 0, got {list(self.prior_std_nspm)}")

@@ -11,16 +11,26 @@ import numpy as np
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.interface import Policy, RateClock
 from handover_sim.config import check
+from handover_sim.robot.closed_loop import CONTROL_DT_S
 from handover_sim.policy.reach import ContactHold
 
 __all__ = ["ThresholdPolicy", "check_rates"]
 
 
+#: The control loop's rate (Hz): one policy step per simulation step.
+LOOP_RATE_HZ = 1.0 / CONTROL_DT_S
+
+
 def check_rates(cfg: Any) -> None:
-    """Validate ``decision_rate_hz`` and ``release_check_rate_hz`` of a baseline config."""
+    """Validate ``decision_rate_hz`` and ``release_check_rate_hz`` of a baseline config:
+    each must divide the loop rate, so the component runs every n-th step exactly (a
+    333 Hz check would run at irregular 3- and 4-step intervals)."""
     for name in ("decision_rate_hz", "release_check_rate_hz"):
         value = getattr(cfg, name)
-        check(math.isfinite(value) and 0 < value <= 1000.0, name, f"must be in (0, 1000] Hz, got {value}")
+        steps = LOOP_RATE_HZ / value if math.isfinite(value) and value > 0 else math.nan
+        check(math.isfinite(steps) and steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9, name,
+              f"must divide the {LOOP_RATE_HZ:g} Hz control loop (e.g. {LOOP_RATE_HZ:g}, 500, 200, 100, 10 Hz), "
+              f"got {value}")
 
 
 class ThresholdPolicy(Policy):
