@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from handover_sim import paths
-from handover_sim.config import read_toml
+from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.robot.start_pose import StartPoseRange
 
@@ -51,11 +51,11 @@ class TrialSettings:
 
     def __post_init__(self) -> None:
         if len(self.workspace_half_extent_m) != 3 or not all(h > 0 for h in self.workspace_half_extent_m):
-            raise ConfigError("needs 3 positive half extents (m)", field="trial.workspace_half_extent_m")
+            raise ConfigError("needs 3 positive half extents (m)", field="workspace_half_extent_m")
         for name in ("max_duration_s", "settle_after_release_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"must be a positive number of seconds, got {value!r}", field=f"trial.{name}")
+                raise ConfigError(f"must be a positive number of seconds, got {value!r}", field=name)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,6 +106,19 @@ class ExperimentConfig:
     #: The file it was loaded from (for error messages and the run folder).
     source: str | None = None
 
+    def __post_init__(self) -> None:
+        check(bool(self.name.strip()), "name", "must be a non-empty string")
+        check(bool(self.population.strip()), "population", 'must be "study", "pilot" or a participants file path')
+        for name in ("objects_per_participant", "participants_per_object"):
+            check(getattr(self, name) >= 1, name, f"must be a positive integer, got {getattr(self, name)}")
+        check(self.master_seed >= 0, "master_seed", f"must be a non-negative integer, got {self.master_seed}")
+        check(bool(self.methods), "methods", "must be a non-empty list of policy names or paths")
+        for name in ("participants", "objects", "methods"):
+            values = getattr(self, name)
+            twice = sorted({v for v in values if values.count(v) > 1})
+            check(not twice, name, f"lists {', '.join(repr(v) for v in twice)} twice; each may appear once")
+            check(all(v.strip() for v in values), name, "holds an empty name")
+
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data.pop("source")
@@ -120,78 +133,57 @@ def experiment_path(name_or_path: str | Path) -> Path:
     return paths.EXPERIMENTS / f"{text}.toml"
 
 
-def _names(value: Any, *, file: Path, field_name: str) -> tuple[str, ...]:
+def _all_or_names(data: dict[str, Any], key: str, *, file: Path) -> None:
+    """``"all"`` (or absent) → () = every one; an explicit empty list is refused."""
+    value = data.get(key, "all")
     if value == "all":
-        return ()
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ConfigError('must be "all" or a list of names', file=file, field=field_name)
-    if len(set(value)) != len(value):
-        raise ConfigError("lists a name twice", file=file, field=field_name)
-    return tuple(value)
-
-
-def _positive_int(data: dict[str, Any], key: str, *, file: Path) -> int:
-    value = data.get(key)
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ConfigError(f"must be a positive integer, got {value!r}", file=file, field=key)
-    return value
-
-
-_KEYS = {"name", "population", "participants", "objects", "objects_per_participant",
-         "participants_per_object", "methods", "master_seed", "behaviour", "trial"}
-_TRIAL_KEYS = {"max_duration_s", "settle_after_release_s", "start_pose", "workspace_half_extent_m"}
+        data[key] = ()
+    elif isinstance(value, list) and not value:
+        raise ConfigError(f'is an empty list; write "all" for every {key[:-1]}, or name at least one',
+                          file=file, field=key)
+    elif isinstance(value, str):
+        raise ConfigError(f'must be "all" or a list of names, got {value!r}', file=file, field=key)
 
 
 def load_experiment(name_or_path: str | Path) -> ExperimentConfig:
-    """Parse and validate an experiment file (names resolved later by `validate`)."""
+    """Parse and validate an experiment file (names resolved later by `resolve_names`)."""
     file = experiment_path(name_or_path)
     if not file.is_file():
         known = ", ".join(sorted(p.stem for p in paths.EXPERIMENTS.glob("*.toml")))
-        raise ConfigError(f"experiment file not found (known experiments: {known})", file=file)
+        what = "is not a file" if file.exists() else "experiment file not found"
+        raise ConfigError(f"{what} (known experiments: {known})", file=file)
     data = read_toml(file)
-    unknown = sorted(set(data) - _KEYS)
-    if unknown:
-        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(_KEYS)}", file=file)
-    for key in ("name", "population", "methods", "master_seed"):
-        if key not in data:
-            raise ConfigError("missing field", file=file, field=key)
-    methods = data["methods"]
-    if not isinstance(methods, list) or not methods or not all(isinstance(m, str) for m in methods):
-        raise ConfigError("must be a non-empty list of policy names or paths", file=file, field="methods")
-    if not isinstance(data["master_seed"], int) or data["master_seed"] < 0:
-        raise ConfigError("must be a non-negative integer", file=file, field="master_seed")
-    trial_table = data.get("trial", {})
-    unknown = sorted(set(trial_table) - _TRIAL_KEYS)
-    if unknown:
-        raise ConfigError(f"unknown field(s) {unknown}; allowed: {sorted(_TRIAL_KEYS)}", file=file, field="trial")
-    try:
-        start = trial_table.get("start_pose", {})
-        trial = TrialSettings(
-            **{k: (tuple(v) if isinstance(v, list) else v) for k, v in trial_table.items() if k != "start_pose"},
-            start_pose=StartPoseRange(**{k: tuple(v) for k, v in start.items()}),
-        )
-    except (ConfigError, TypeError) as err:
-        raise ConfigError(str(err), file=file, field=getattr(err, "field", "trial")) from None
-    return ExperimentConfig(
-        name=str(data["name"]),
-        population=str(data["population"]),
-        participants=_names(data.get("participants", "all"), file=file, field_name="participants"),
-        objects=_names(data.get("objects", "all"), file=file, field_name="objects"),
-        objects_per_participant=_positive_int(data, "objects_per_participant", file=file),
-        participants_per_object=_positive_int(data, "participants_per_object", file=file),
-        methods=tuple(methods),
-        master_seed=int(data["master_seed"]),
-        behaviour=data.get("behaviour"),
-        trial=trial,
-        source=str(file),
-    )
+    if "source" in data:
+        raise ConfigError("unknown field; the file's own path is recorded by itself", file=file, field="source")
+    for key in ("participants", "objects"):
+        _all_or_names(data, key, file=file)
+    return build_config(ExperimentConfig, {**data, "source": str(file)}, file=file)
+
+
+def _is_path(text: str) -> bool:
+    return text.lower().endswith(".toml") or "/" in text or ".toml:" in text.lower()
+
+
+def locate(text: str, source: str | None) -> str:
+    """A path written in an experiment file, resolved from that file's folder (names,
+    absolute paths and ``module:Class`` unchanged)."""
+    if source is None or not _is_path(text) or Path(text).expanduser().is_absolute():
+        return text
+    return str(Path(source).resolve().parent / text)
 
 
 @dataclass(frozen=True)
 class ResolvedNames:
+    """Names as written (trial ids and seeds come from these) and where each is found."""
+
     participants: tuple[str, ...]
     objects: tuple[str, ...]
     methods: tuple[str, ...]
+    #: Population, object and method paths resolved from the experiment file's folder.
+    located: dict[str, str] = field(default_factory=dict)
+
+    def at(self, name: str) -> str:
+        return self.located.get(name, name)
 
 
 def resolve_names(config: ExperimentConfig) -> ResolvedNames:
@@ -202,8 +194,9 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
     from handover_sim.policy import load_policy
 
     file = config.source
+    located = {name: locate(name, file) for name in (config.population, *config.objects, *config.methods)}
     try:
-        people = load_participants(config.population)
+        people = load_participants(located[config.population])
     except ConfigError as err:
         raise ConfigError(str(err), file=file, field="population") from None
     participants = config.participants or tuple(people)
@@ -212,20 +205,40 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
             raise ConfigError(f"unknown participant '{pid}' in population '{config.population}'; "
                               f"known: {', '.join(people)}", file=file, field="participants")
     objects = config.objects or tuple(load_catalog())
+    specs = []
     for name in objects:
         try:
-            get_object(name)
+            specs.append(get_object(located.get(name, name)))
         except ConfigError as err:
             raise ConfigError(str(err), file=file, field="objects") from None
     for method in config.methods:
         try:
-            load_policy(method)
+            load_policy(located[method])
         except ConfigError as err:
             raise ConfigError(str(err), file=file, field="methods") from None
     if config.behaviour is not None and config.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{config.behaviour}'; known: {', '.join(OVERRIDES)}",
                           file=file, field="behaviour")
-    return ResolvedNames(participants, objects, config.methods)
+    check_start_pose(config.trial.start_pose, {(o.grasp.approach, o.grasp.yaw_deg) for o in specs}, file=file)
+    return ResolvedNames(participants, objects, config.methods,
+                         located={k: v for k, v in located.items() if k != v})
+
+
+def check_start_pose(box: StartPoseRange, grasps: set[tuple[str, float]], *, file: str | None = None) -> None:
+    """Refuse a start-pose box the arm cannot reach (IK at its centre and corners) for
+    any of the grasps (approach side, yaw) the experiment's objects are held with."""
+    from handover_sim.robot.scene import grasp_rotations
+    from handover_sim.robot.start_pose import unreachable_points
+
+    for approach, yaw in sorted(grasps):
+        missed = unreachable_points(box, grasp_rotations(approach, yaw)[0])
+        if missed:
+            raise ConfigError(
+                f"the robot cannot reach {len(missed)} of the 9 centre and corner points of the start-pose box "
+                f"(centre {list(box.center_m)} m, half extents {list(box.half_extent_m)} m) with a grasp from "
+                f"{approach} (yaw {yaw:g}°), e.g. {[round(float(v), 3) for v in missed[0]]}; the default box is "
+                f"centred at {list(StartPoseRange().center_m)} m", file=file, field="trial.start_pose")
+
 
 
 def assign_objects(
@@ -285,9 +298,9 @@ def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[T
                     trial_id=f"{participant}/{obj}/{method}",
                     experiment=config.name,
                     participant=participant,
-                    population=config.population,
-                    object=obj,
-                    method=method,
+                    population=names.at(config.population),
+                    object=names.at(obj),
+                    method=names.at(method),
                     session_order=order,
                     plan_index=len(specs),
                     seed=trial_seed(config.master_seed, participant, obj, method),

@@ -5,6 +5,7 @@ by inverse kinematics (dm_control's `qpos_from_site_pose` on the robot model).
 from __future__ import annotations
 
 import functools
+import logging
 import warnings
 from dataclasses import dataclass
 
@@ -74,3 +75,24 @@ def solve_posture(tcp_position: np.ndarray, rotation: np.ndarray = HANDOVER_TCP_
     if best is None:
         raise SimulationError(f"no arm posture within joint limits reaches TCP {np.round(tcp_position, 3)}")
     return best
+
+
+def unreachable_points(box: StartPoseRange, rotation: np.ndarray = HANDOVER_TCP_ROTATION) -> list[np.ndarray]:
+    """The centre and corners of the start-pose box that no arm posture within joint
+    limits reaches with the TCP at `rotation` (empty: every start pose is reachable;
+    the box is small against the arm, so its corners and centre stand for its inside)."""
+    centre, half = np.asarray(box.center_m, dtype=float), np.asarray(box.half_extent_m, dtype=float)
+    points = [centre] + [centre + half * (2 * np.array(s) - 1) for s in np.ndindex(2, 2, 2)]
+    missed = []
+    absl = logging.getLogger("absl")
+    level = absl.level
+    absl.setLevel(logging.ERROR)  # "failed to converge" is the answer here, not a warning
+    try:
+        for point in points:
+            try:
+                solve_posture(point, rotation)
+            except SimulationError:
+                missed.append(point)
+    finally:
+        absl.setLevel(level)
+    return missed

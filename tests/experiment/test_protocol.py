@@ -103,3 +103,68 @@ def test_missing_experiment_lists_known_ones(tmp_path):
 def test_unknown_field_is_rejected(tmp_path):
     with pytest.raises(ConfigError, match="unknown field"):
         load_experiment(_write(tmp_path, BASE + "\nspeed = 3\n"))
+
+
+@pytest.mark.parametrize("edit,field", [
+    (("", "[trial]\nstart_pose = 5\n"), "trial.start_pose"),
+    (("", "trial = 5\n"), "trial"),
+    (("", "[trial.start_pose]\ncenter_m = \"abc\"\n"), "trial.start_pose.center_m"),
+    (("", "[trial.start_pose]\ncenter_m = [0.6, 0.0]\n"), "trial.start_pose.center_m"),
+    (("", "[trial]\nmax_duration_s = nan\n"), "trial.max_duration_s"),
+    (('name = "t"', 'name = ""'), "name"),
+    (('name = "t"', "name = 5"), "name"),
+    (("master_seed = 3", "master_seed = true"), "master_seed"),
+    (('participants = ["X01", "X02"]', "participants = []"), "participants"),
+    (('objects = ["toothbrush", "mug"]', "objects = []"), "objects"),
+    (('methods = ["force_thr"]', 'methods = ["force_thr", "force_thr"]'), "methods"),
+    (('methods = ["force_thr"]', "methods = []"), "methods"),
+    (('population = "pilot"', 'population = ""'), "population"),
+])
+def test_bad_experiment_fields_are_refused_at_load(tmp_path, edit, field):
+    body = BASE.replace(*edit) if edit[0] else BASE + edit[1]
+    path = _write(tmp_path, body)
+    with pytest.raises(ConfigError) as info:
+        load_experiment(path)
+    assert info.value.file == str(path)
+    assert info.value.field == field
+    assert str(info.value).count(f"'{field}'") == 1
+
+
+def test_unreachable_start_pose_is_refused_before_any_trial(tmp_path):
+    path = _write(tmp_path, BASE + "\n[trial.start_pose]\ncenter_m = [3.0, 0.0, 0.42]\n")
+    config = load_experiment(path)
+    with pytest.raises(ConfigError, match="cannot reach") as info:
+        resolve_names(config)
+    assert info.value.field == "trial.start_pose" and info.value.file == str(path)
+
+
+def test_partial_start_pose_table_keeps_the_default_half_extents(tmp_path):
+    from handover_sim.robot.start_pose import StartPoseRange
+
+    config = load_experiment(_write(tmp_path, BASE + "\n[trial.start_pose]\ncenter_m = [0.62, 0.0, 0.42]\n"))
+    assert config.trial.start_pose == StartPoseRange(center_m=(0.62, 0.0, 0.42))
+
+
+def test_relative_paths_resolve_from_the_experiment_files_folder(tmp_path, monkeypatch):
+    from handover_sim import paths
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    (folder / "people.toml").write_text((paths.SCENARIOS / "pilot.toml").read_text())
+    (folder / "fast.toml").write_text('method = "force_thr"\nrelease_force_n = 2.0\n')
+    path = _write(folder, BASE.replace('population = "pilot"', 'population = "people.toml"')
+                  .replace('methods = ["force_thr"]', 'methods = ["fast.toml", "weight_thr"]'))
+    monkeypatch.chdir(tmp_path)  # not the file's folder
+    config = load_experiment(path)
+    specs = plan(config, resolve_names(config))
+    assert {s.population for s in specs} == {str(folder / "people.toml")}
+    assert {s.method for s in specs} == {str(folder / "fast.toml"), "weight_thr"}
+    # ids and seeds use the names as written, so they do not depend on where the folder is
+    assert {s.trial_id.split("/")[-1] for s in specs} == {"fast.toml", "weight_thr"}
+
+
+def test_shipped_experiments_load_unchanged():
+    for name in ("paper", "pilot", "regression", "smoke"):
+        config = load_experiment(name)
+        assert config.trial.start_pose.center_m == (0.65, 0.0, 0.42)
+        assert len(set(config.methods)) == len(config.methods)
