@@ -12,17 +12,18 @@ its files with `read_toml` and raises `ConfigError` for bad input.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import tomllib
 import types
 import typing
 from pathlib import Path
-from typing import Any, Literal, Mapping, TypeVar
+from typing import Any, Callable, Literal, Mapping, TypeVar
 
 from handover_sim.errors import ConfigError
 
-__all__ = ["build_config", "check", "read_toml", "relocate"]
+__all__ = ["build_config", "check", "cli_int", "cli_text", "read_toml", "relocate"]
 
 T = TypeVar("T")
 
@@ -159,3 +160,30 @@ def _coerce(value: Any, hint: Any, name: str, *, file, entry, base: Any = None) 
     if hint is Any:
         return value
     raise TypeError(f"unsupported config field type {hint!r} for {name!r}")  # a programming error
+
+
+def cli_int(minimum: int) -> Callable[[str], int]:
+    """An ``argparse`` type: an integer ≥ `minimum` (argparse then exits with code 2 and
+    names the option on anything else)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer ≥ {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be ≥ {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"integer ≥ {minimum}"
+    return parse
+
+
+def cli_text(what: str) -> Callable[[str], str]:
+    """An ``argparse`` type: a non-empty string (e.g. a path that must be given)."""
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"must name {what}, got an empty string")
+        return text
+
+    parse.__name__ = what
+    return parse

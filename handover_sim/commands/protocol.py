@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import os
 
+from handover_sim.config import cli_int, cli_text
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -16,13 +18,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("experiment", nargs="?", default="paper",
                         help="experiment name (paper, pilot, smoke) or path (default: paper)")
-    parser.add_argument("--out", required=True, help="run folder (created; must not hold results unless --resume)")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+    parser.add_argument("--out", required=True, type=cli_text("a run folder"), help="run folder (created; must not hold results unless --resume)")
+    parser.add_argument("--workers", type=cli_int(1), default=min(2, os.cpu_count() or 1),
                         help="parallel trial processes (default: 2 or the CPU count if lower)")
     parser.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished trials")
     parser.add_argument("--record", choices=("failed", "all", "none"), default="failed",
                         help="write rerun recordings of failed trials (default), all trials, or none")
-    parser.add_argument("--limit", type=int, default=None, metavar="N", help="run only the first N trials of the plan")
+    parser.add_argument("--limit", type=cli_int(1), default=None, metavar="N", help="run only the first N trials of the plan")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
     parser.set_defaults(func=_run)
 

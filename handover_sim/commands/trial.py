@@ -6,6 +6,9 @@ import argparse
 import json
 import math
 
+from pathlib import Path
+
+from handover_sim.config import cli_int, cli_text
 from handover_sim.errors import ConfigError
 
 
@@ -18,14 +21,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--object", required=True, help="catalogue name or path to an object TOML")
     parser.add_argument("--participant", required=True, help="participant id, e.g. P01 (study) or X01 (pilot)")
-    parser.add_argument("--population", default="study",
+    parser.add_argument("--population", default="study", type=cli_text("a population"),
                         help="study, pilot or a path to a participants file (default: study)")
     parser.add_argument("--method", required=True,
                         help="policy name (active_sensing, force_thr, weight_thr), a policy TOML path or module:Class")
     parser.add_argument("--behaviour", default=None,
                         help="use only this behaviour for the whole trial (firm_grasp, touch_from_below, "
                              "lateral_push, upward_pull = grasp then pull)")
-    parser.add_argument("--seed", type=int, default=0, help="trial seed (default 0)")
+    parser.add_argument("--seed", type=cli_int(0), default=0, help="trial seed, an integer ≥ 0 (default 0)")
     parser.add_argument("--max-duration", type=float, default=None, metavar="S",
                         help="hard cap on simulated time after the start, s (default 45)")
     parser.add_argument("--record", default=None, metavar="PATH.rrd", help="write a rerun recording of the trial")
@@ -39,12 +42,29 @@ def _clean(value):
     return value
 
 
+def _check_paths(args: argparse.Namespace) -> None:
+    """Refuse a population or recording path that cannot work, before anything runs."""
+    from handover_sim.human.population import POPULATIONS
+
+    if args.population not in POPULATIONS and not Path(args.population).is_file():
+        what = "is a folder" if Path(args.population).is_dir() else "is neither a population nor a file"
+        raise ConfigError(f"{args.population!r} {what}; give {', '.join(POPULATIONS)} or a participants TOML file",
+                          field="--population")
+    if args.record is not None:
+        target = Path(args.record)
+        if not args.record.strip() or target.is_dir():
+            raise ConfigError(f"{args.record!r} is a folder; give a file path such as trial.rrd", field="--record")
+        if not target.parent.is_dir():
+            raise ConfigError(f"the folder {str(target.parent)!r} does not exist", field="--record")
+
+
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from handover_sim.human.behaviours import OVERRIDES
     from handover_sim.human.population import get_participant
     from handover_sim.objects import get_object
+    from handover_sim.objects.hold_check import require_hold
     from handover_sim.policy import load_policy
     from handover_sim.experiment.protocol import TrialSettings, TrialSpec
     from handover_sim.trial.loop import run_trial
@@ -52,9 +72,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.behaviour is not None and args.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
                           field="--behaviour")
+    _check_paths(args)
     obj = get_object(args.object)
     get_participant(args.participant, population=args.population)
     load_policy(args.method)
+    require_hold(obj)  # a user's object file: the robot must hold it (cached by content)
     settings = TrialSettings()
     if args.max_duration is not None:
         settings = replace(settings, max_duration_s=args.max_duration)

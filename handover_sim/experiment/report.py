@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from handover_sim.errors import ConfigError
+from handover_sim.errors import ConfigError, HandoverSimError
 from handover_sim.experiment.store import RunFolder
 
 OUTCOMES = ("success", "premature_release", "no_release", "sim_error")
@@ -178,6 +178,26 @@ def bar_chart(summary: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+#: Columns the report cannot do without.
+REQUIRED_COLUMNS = ("trial_id", "participant", "method", "outcome")
+
+
+def _read_trials(folder: RunFolder) -> pd.DataFrame:
+    """The run's results table; a damaged or foreign file is a clear ``ConfigError``."""
+    try:
+        table = folder.load()
+    except HandoverSimError:
+        raise
+    except Exception as err:  # pyarrow's ArrowInvalid, OSError, … on a truncated or garbage file
+        raise ConfigError(f"cannot read the results table ({type(err).__name__}: {err}); the file is damaged or "
+                          "not a trials table — rerun into a new folder or restore it", file=folder.trials_path) from None
+    missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
+    if missing:
+        raise ConfigError(f"not a trials table: missing column(s) {missing}; needs {list(REQUIRED_COLUMNS)}",
+                          file=folder.trials_path)
+    return table
+
+
 def write_report(run_dir: str | Path) -> dict[str, Any]:
     """Build report.md, report.json and the PNG in the run folder; return the summary."""
     folder = RunFolder(run_dir)
@@ -185,8 +205,11 @@ def write_report(run_dir: str | Path) -> dict[str, Any]:
         raise ConfigError("run folder not found", file=folder.directory)
     if not folder.trials_path.exists():
         raise ConfigError(f"no {folder.trials_path.name} in the run folder", file=folder.directory)
-    summary = summarise(folder.load())
-    experiment = folder.read_experiment() or {}
+    summary = summarise(_read_trials(folder))
+    try:
+        experiment = folder.read_experiment() or {}
+    except ValueError:  # a damaged experiment.json: the report needs only its name
+        experiment = {}
     (folder.directory / REPORT_MD).write_text(markdown(summary, title=f"handover_sim: {experiment.get('name', folder.directory.name)}"))
     (folder.directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
     bar_chart(summary, folder.directory / REPORT_PNG)

@@ -19,6 +19,7 @@ from tqdm import tqdm
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.protocol import TrialSpec, load_experiment, plan, resolve_names
 from handover_sim.experiment.store import RunFolder
+from handover_sim.objects.hold_check import check_user_objects
 
 log = logging.getLogger(__name__)
 
@@ -88,8 +89,14 @@ def run_protocol(
     Every input is checked before the first trial: experiment fields, participant,
     object and method names, the assignment, and that `out` is writable.
     """
+    for bad, flag, text in ((not str(out).strip(), "--out", "must name a run folder, got an empty string"),
+                            (limit is not None and limit < 1, "--limit", f"must be ≥ 1, got {limit}"),
+                            (workers < 1, "--workers", f"must be ≥ 1, got {workers}")):
+        if bad:
+            raise ConfigError(text, field=flag)
     config = load_experiment(experiment)
     names = resolve_names(config)
+    check_user_objects(names.at(name) for name in names.objects)  # robot hold check, cached
     specs = plan(config, names)
     if limit is not None:
         specs = specs[:limit]

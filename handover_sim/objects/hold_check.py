@@ -11,21 +11,25 @@ settled and the load is measured; the load is read with the trial's sensor noise
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+import hashlib
+import json
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import asdict, dataclass, replace
 from typing import ClassVar
 
 import mujoco
 import numpy as np
 
-from handover_sim.errors import SimulationError
-from handover_sim.objects.catalog import get_object, load_catalog
+from handover_sim import paths
+from handover_sim.errors import ConfigError, SimulationError
+from handover_sim.objects.catalog import get_object, is_catalogue_object, load_catalog
 from handover_sim.objects.spec import ObjectSpec
 from handover_sim.objects.mjcf import add_object_body
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.model import GRAVITY
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import StartPoseRange, solve_posture
+
 
 @dataclass(frozen=True, kw_only=True)
 class HoldCheckResult:
@@ -43,7 +47,6 @@ class HoldCheckResult:
     moving_angle_error_deg: float
     #: Vertical load measured by the wrist F/T sensor at rest, as % of the object's weight.
     load_vs_weight_pct: float
-
 
     #: Thresholds of the issue: 2 mm, 2°, load within 2 % of the weight.
     POSITION_LIMIT_MM: ClassVar[float] = 2.0
@@ -126,3 +129,50 @@ def run_hold_checks(names: Sequence[str]) -> Iterator[HoldCheckResult]:
     objects = [get_object(n) for n in names] if names else list(load_catalog().values())
     for obj in objects:
         yield hold_check(obj)
+
+
+#: Folder of cached hold-check results of user objects, one JSON file per content hash.
+HOLD_CACHE = paths.CACHE / "hold_checks"
+
+
+def content_hash(obj: ObjectSpec) -> str:
+    """Hash of everything that defines the object (not the file it came from)."""
+    return hashlib.sha256(repr(replace(obj, file=None)).encode("utf-8")).hexdigest()[:32]
+
+
+def require_hold(obj: ObjectSpec) -> HoldCheckResult | None:
+    """Refuse (``ConfigError``) a user object the robot cannot hold; the shipped
+    catalogue is checked by the test suite and skipped (returns None). Results are
+    cached in ``.cache/hold_checks`` by the object's content hash."""
+    if is_catalogue_object(obj):
+        return None
+    cached = HOLD_CACHE / f"{content_hash(obj)}.json"
+    result = None
+    if cached.is_file():
+        try:
+            result = HoldCheckResult(**json.loads(cached.read_text()))
+        except (ValueError, TypeError, OSError):
+            result = None  # a damaged cache entry: check again
+    if result is None:
+        try:
+            result = hold_check(obj)
+        except SimulationError as err:
+            raise ConfigError(f"the robot hold check failed: {err}", file=obj.file, entry=obj.name) from None
+        HOLD_CACHE.mkdir(parents=True, exist_ok=True)
+        temporary = cached.with_suffix(".tmp")
+        temporary.write_text(json.dumps(asdict(result)))
+        temporary.replace(cached)
+    if not result.passed:
+        raise ConfigError(
+            f"the robot cannot hold it: moves {max(result.rest_position_error_mm, result.moving_position_error_mm):.2f} mm "
+            f"/ {max(result.rest_angle_error_deg, result.moving_angle_error_deg):.2f}° in the hand (limits "
+            f"{HoldCheckResult.POSITION_LIMIT_MM:g} mm, {HoldCheckResult.ANGLE_LIMIT_DEG:g}°), wrist load "
+            f"{result.load_vs_weight_pct:.1f} % of its weight (limit ±{HoldCheckResult.LOAD_LIMIT_PCT:g} %); "
+            "see `handover-sim objects --check`", file=obj.file, entry=obj.name)
+    return result
+
+
+def check_user_objects(refs: Iterable[str]) -> None:
+    """``require_hold`` for each object (names or paths, see ``get_object``)."""
+    for ref in refs:
+        require_hold(get_object(ref))
