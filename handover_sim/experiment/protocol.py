@@ -10,6 +10,7 @@ result never depends on worker count or execution order.
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from dataclasses import asdict, dataclass, field, fields
@@ -21,7 +22,8 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
-from handover_sim.robot.start_pose import StartPoseRange
+from handover_sim.robot.scene import grasp_rotations
+from handover_sim.robot.start_pose import StartPoseRange, unreachable_points
 
 #: Spawn-key tags separating the design draw from per-trial draws.
 _DESIGN_TAG = 0
@@ -227,11 +229,8 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
 def check_start_pose(box: StartPoseRange, grasps: set[tuple[str, float]], *, file: str | None = None) -> None:
     """Refuse a start-pose box the arm cannot reach (IK at its centre and corners) for
     any of the grasps (approach side, yaw) the experiment's objects are held with."""
-    from handover_sim.robot.scene import grasp_rotations
-    from handover_sim.robot.start_pose import unreachable_points
-
     for approach, yaw in sorted(grasps):
-        missed = unreachable_points(box, grasp_rotations(approach, yaw)[0])
+        missed = _unreachable(box, approach, yaw)
         if missed:
             raise ConfigError(
                 f"the robot cannot reach {len(missed)} of the 9 centre and corner points of the start-pose box "
@@ -239,6 +238,11 @@ def check_start_pose(box: StartPoseRange, grasps: set[tuple[str, float]], *, fil
                 f"{approach} (yaw {yaw:g}°), e.g. {[round(float(v), 3) for v in missed[0]]}; the default box is "
                 f"centred at {list(StartPoseRange().center_m)} m", file=file, field="trial.start_pose")
 
+
+
+@functools.lru_cache(maxsize=64)
+def _unreachable(box: StartPoseRange, approach: str, yaw: float) -> tuple:
+    return tuple(unreachable_points(box, grasp_rotations(approach, yaw)[0]))
 
 
 def assign_objects(
