@@ -5,7 +5,8 @@ Field types come from the dataclass annotations: ``float`` (ints accepted, finit
 ``int``, ``bool``, ``str``, ``Literal[...]``, ``tuple[float, ...]``, ``X | None``, and
 nested dataclasses (a sub-table, built the same way; when the field has a default
 instance, a partial sub-table is merged onto it, so a ``[controller]`` table with one
-key keeps the policy's tuned values for the others).
+key keeps the policy's tuned values for the others; without one, a dataclass may offer
+``from_mapping(data, file=...)`` to build itself).
 Every content reader (objects, participants, behaviours, policies, experiments) reads
 its files with `read_toml` and raises `ConfigError` for bad input.
 """
@@ -116,18 +117,21 @@ def _coerce(value: Any, hint: Any, name: str, *, file, entry, base: Any = None) 
         if not isinstance(value, Mapping):
             raise bad(f"a [{name}] table")
         if base is not None:
-            if not isinstance(value, Mapping):
-                raise bad(f"a [{name}] table")
             merged = {f.name: dataclasses.asdict(base)[f.name] for f in dataclasses.fields(base) if f.init}
             unknown = [k for k in value if k not in merged]
             if unknown:  # reported by build_config, naming the field
                 return build_config(hint, value, file=file, entry=entry, prefix=name)
             merged.update(value)
             return build_config(hint, merged, file=file, entry=entry, prefix=name)
+        if hasattr(hint, "from_mapping"):  # a dataclass that builds itself (no default instance)
+            try:
+                return hint.from_mapping(value, file=None if file is None else str(file))
+            except ConfigError as err:
+                raise relocate(err, file=file, entry=entry, prefix=name) from None
         return build_config(hint, value, file=file, entry=entry, prefix=name)
     if origin is Literal:
         allowed = typing.get_args(hint)
-        if isinstance(value, bool) or value not in allowed:
+        if isinstance(value, bool) or not any(value == a and type(value) is type(a) for a in allowed):
             raise ConfigError(f"expected one of {list(allowed)}, got {value!r}", file=file, entry=entry, field=name)
         return value
     if hint is bool:

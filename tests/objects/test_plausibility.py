@@ -63,6 +63,8 @@ CASES = [
     (MINIMAL_OBJECT, "[object.human_grasp]", "[object.contact]\nsolref = [0.01, nan]\n[object.human_grasp]",
      "contact.solref", "finite"),
     (CYLINDER_OBJECT, "radius_m = 0.03", "radius_m = nan", "part[body].radius_m", "finite"),
+    (MINIMAL_OBJECT, "[object.human_grasp]", "[object.contact]\ncondim = 4.0\n[object.human_grasp]", "contact.condim",
+     "expected one of"),
     # missing and unknown fields: named once
     (MINIMAL_OBJECT, 'source = "test"\n', "", "source", "missing"),
     (MINIMAL_OBJECT, 'source = "test"', 'source = "test"\ncolour = "red"', "colour", "unknown field"),
