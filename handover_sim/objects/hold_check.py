@@ -15,6 +15,7 @@ import hashlib
 import json
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import ClassVar
 
 import mujoco
@@ -136,8 +137,12 @@ HOLD_CACHE = paths.CACHE / "hold_checks"
 
 
 def content_hash(obj: ObjectSpec) -> str:
-    """Hash of everything that defines the object (not the file it came from)."""
-    return hashlib.sha256(repr(replace(obj, file=None)).encode("utf-8")).hexdigest()[:32]
+    """Hash of everything that defines the object (not the file it came from), the robot
+    model and this check's code: a cached result is reused only for the same check."""
+    digest = hashlib.sha256(repr(replace(obj, file=None)).encode("utf-8"))
+    for path in (paths.robot_mjcf(), paths.scene_mjcf(), Path(__file__)):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:32]
 
 
 def require_hold(obj: ObjectSpec) -> HoldCheckResult | None:
