@@ -16,20 +16,20 @@ import time
 import mujoco
 import numpy as np
 
-from handover_sim.robot.rig import RobotRig
+from handover_sim.experiment.plan import resolve_job
+from handover_sim.experiment.protocol import TrialSpec
 from handover_sim.robot.checks import payload_rig
+from handover_sim.robot.rig import RobotRig
 from handover_sim.sensing.sensors import SensingConfig
+from handover_sim.trial.loop import Trial
 
 TRIAL_OBJECTS = ("toothbrush", "potted_meat_can", "bleach_cleanser")
 
 
 def _trial_rig(object_name: str) -> RobotRig:
-    from handover_sim.experiment.protocol import TrialSpec
-    from handover_sim.trial.loop import Trial
-
     spec = TrialSpec(trial_id=f"bench/{object_name}", experiment="bench", participant="X01", population="pilot",
                      object=object_name, method="active_sensing", session_order=0, plan_index=0, seed=0)
-    trial = Trial(spec)
+    trial = Trial(resolve_job(spec))
     trial.setup()
     return trial.rig
 

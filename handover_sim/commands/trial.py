@@ -42,19 +42,17 @@ def _clean(value):
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from handover_sim.human.behaviours import OVERRIDES
-    from handover_sim.human.population import get_participant
-    from handover_sim.objects import get_object
-    from handover_sim.policy import load_policy
+    from handover_sim.experiment.plan import resolve_job
     from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-    from handover_sim.trial.loop import run_trial
+    from handover_sim.human.behaviours import OVERRIDES
+    from handover_sim.objects import get_object
+    from handover_sim.trial.run import run_trial
+    from handover_sim.viz.recorder import TrialRecorder
 
     if args.behaviour is not None and args.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
                           field="--behaviour")
     obj = get_object(args.object)
-    get_participant(args.participant, population=args.population)
-    load_policy(args.method)
     settings = TrialSettings()
     if args.max_duration is not None:
         settings = replace(settings, max_duration_s=args.max_duration)
@@ -62,12 +60,10 @@ def _run(args: argparse.Namespace) -> int:
                      participant=args.participant, population=args.population, object=args.object,
                      method=args.method, session_order=0, plan_index=0, seed=args.seed,
                      behaviour=args.behaviour, settings=settings)
-    recorder = None
-    if args.record:
-        from handover_sim.viz.recording import TrialRecorder
-
-        recorder = TrialRecorder.to_file(args.record)
-    result = run_trial(spec, recorder=recorder)
+    # The same one-trial job a protocol's plan makes: content resolved here, not in the trial.
+    job = resolve_job(spec)
+    recorder = TrialRecorder.to_file(args.record) if args.record else None
+    result = run_trial(job, recorder=recorder)
     if args.json:
         out = {
             "trial_id": spec.trial_id, "outcome": result.outcome, "reason": result.reason,

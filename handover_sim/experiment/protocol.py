@@ -1,38 +1,19 @@
-"""Experiment definitions (experiments/*.toml) and the trial plan they expand to.
-
-The paper's design: each participant meets `objects_per_participant` objects, each
-object meets exactly `participants_per_object` participants; every participant runs
-every method on their objects, in method blocks; object and method order randomised.
-One master seed determines the design; each trial's seed comes from
-`np.random.SeedSequence(master_seed, spawn_key=…)` keyed by the trial's identity, so a
-result never depends on worker count or execution order.
+"""Experiment definitions (experiments/*.toml): the experiment, its trial settings, and
+the identity of one trial (`TrialSpec`). The plan an experiment expands to (assignment,
+seeds, trial jobs) is `handover_sim.experiment.plan`.
 """
 
 from __future__ import annotations
 
 import math
-import zlib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from handover_sim import paths
 from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.robot.start_pose import StartPoseRange
-
-#: Spawn-key tags separating the design draw from per-trial draws.
-_DESIGN_TAG = 0
-_TRIAL_TAG = 1
-_MAX_DESIGN_ATTEMPTS = 1000
-
-
-def stable_id(text: str) -> int:
-    """A process-independent integer for a name (Python's hash() is salted)."""
-    return zlib.crc32(text.encode("utf-8"))
-
 
 @dataclass(frozen=True, kw_only=True)
 class TrialSettings:
@@ -226,73 +207,3 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
         raise ConfigError(f"unknown behaviour '{config.behaviour}'; known: {', '.join(OVERRIDES)}",
                           file=file, field="behaviour")
     return ResolvedNames(participants, objects, config.methods)
-
-
-def assign_objects(
-    participants: tuple[str, ...], objects: tuple[str, ...], *, per_participant: int, per_object: int,
-    rng: np.random.Generator, file: str | None = None,
-) -> dict[str, tuple[str, ...]]:
-    """Objects for each participant so every object meets exactly `per_object`
-    participants and no participant meets an object twice.
-
-    `per_object` random permutations of the objects are laid end to end and cut into
-    chunks of `per_participant`; a draw where a chunk repeats an object is redrawn.
-    """
-    n_p, n_o = len(participants), len(objects)
-    if per_participant > n_o:
-        raise ConfigError(f"{per_participant} objects per participant but only {n_o} objects",
-                          file=file, field="objects_per_participant")
-    if per_object > n_p:
-        raise ConfigError(f"{per_object} participants per object but only {n_p} participants",
-                          file=file, field="participants_per_object")
-    if n_p * per_participant != n_o * per_object:
-        raise ConfigError(
-            f"impossible assignment: {n_p} participants × {per_participant} objects = "
-            f"{n_p * per_participant} ≠ {n_o} objects × {per_object} participants = {n_o * per_object}",
-            file=file, field="objects_per_participant")
-    for _ in range(_MAX_DESIGN_ATTEMPTS):
-        sequence = np.concatenate([rng.permutation(n_o) for _ in range(per_object)])
-        chunks = sequence.reshape(n_p, per_participant)
-        if all(len(set(chunk)) == per_participant for chunk in chunks):
-            order = rng.permutation(n_p)
-            return {participants[i]: tuple(objects[j] for j in chunks[k]) for k, i in enumerate(order)}
-    raise ConfigError("no assignment without repeated objects found", file=file, field="objects_per_participant")
-
-
-def trial_seed(master_seed: int, participant: str, object_name: str, method: str) -> int:
-    """The trial's seed, from its identity alone."""
-    sequence = np.random.SeedSequence(
-        master_seed, spawn_key=(_TRIAL_TAG, stable_id(participant), stable_id(object_name), stable_id(method)))
-    return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-
-
-def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[TrialSpec]:
-    """Expand an experiment into its ordered trial list."""
-    names = names or resolve_names(config)
-    rng = np.random.default_rng(np.random.SeedSequence(config.master_seed, spawn_key=(_DESIGN_TAG,)))
-    assignment = assign_objects(
-        names.participants, names.objects, per_participant=config.objects_per_participant,
-        per_object=config.participants_per_object, rng=rng, file=config.source)
-    specs: list[TrialSpec] = []
-    for participant in names.participants:
-        methods = [names.methods[i] for i in rng.permutation(len(names.methods))]
-        order = 0
-        for method in methods:
-            objects = assignment[participant]
-            for j in rng.permutation(len(objects)):
-                obj = objects[j]
-                specs.append(TrialSpec(
-                    trial_id=f"{participant}/{obj}/{method}",
-                    experiment=config.name,
-                    participant=participant,
-                    population=config.population,
-                    object=obj,
-                    method=method,
-                    session_order=order,
-                    plan_index=len(specs),
-                    seed=trial_seed(config.master_seed, participant, obj, method),
-                    behaviour=config.behaviour,
-                    settings=config.trial,
-                ))
-                order += 1
-    return specs

@@ -17,8 +17,11 @@ import pandas as pd
 from tqdm import tqdm
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.protocol import TrialSpec, load_experiment, plan, resolve_names
+from handover_sim.experiment.plan import plan_jobs
+from handover_sim.experiment.protocol import load_experiment, resolve_names
 from handover_sim.experiment.store import RunFolder
+from handover_sim.trial.job import TrialJob
+from handover_sim.trial.run import run_trial_row
 
 log = logging.getLogger(__name__)
 
@@ -71,11 +74,10 @@ def make_executor(workers: int) -> Executor:
     return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
 
 
-def _run_one(job: tuple[TrialSpec, str | None, RecordMode]) -> dict[str, Any]:
-    from handover_sim.trial.loop import run_trial_row
-
-    spec, recordings, record = job
-    return run_trial_row(spec, recordings_dir=None if recordings is None else Path(recordings), record=record)
+def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
+    """One trial in a worker: the job carries all its content (nothing is read here)."""
+    job, recordings, record = item
+    return run_trial_row(job, recordings_dir=None if recordings is None else Path(recordings), record=record)
 
 
 def run_protocol(
@@ -90,26 +92,28 @@ def run_protocol(
     """
     config = load_experiment(experiment)
     names = resolve_names(config)
-    specs = plan(config, names)
+    # Content (objects, participants, behaviours, policies) is resolved here, once per
+    # distinct name; the jobs carry it to the workers.
+    jobs = plan_jobs(config, names)
     if limit is not None:
-        specs = specs[:limit]
+        jobs = jobs[:limit]
     folder = RunFolder(out)
     folder.prepare(resume=resume)
     resolved = config.to_dict() | {"resolved_participants": list(names.participants),
-                                   "resolved_objects": list(names.objects), "trials": len(specs)}
+                                   "resolved_objects": list(names.objects), "trials": len(jobs)}
     previous = folder.read_experiment()
     if resume and previous is not None and previous != _jsonable(resolved):
         raise ConfigError("the experiment differs from the one this folder was started with; "
                           "resume with the same experiment file or choose another --out", file=folder.directory)
     folder.write_metadata(resolved, sys.argv)
     done = folder.done_ids()
-    todo = [s for s in specs if s.trial_id not in done]
+    todo = [job for job in jobs if job.trial_id not in done]
     recordings = None if record == "none" else str(folder.recordings)
     executor = executor or make_executor(workers)
-    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial", desc=config.name,
+    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="trial", desc=config.name,
                disable=not progress, dynamic_ncols=True)
     try:
-        for row in executor.map_unordered(_run_one, [(s, recordings, record) for s in todo]):
+        for row in executor.map_unordered(_run_one, [(job, recordings, record) for job in todo]):
             folder.append([row])
             bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
             bar.update()

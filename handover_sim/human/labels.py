@@ -21,7 +21,8 @@ i.e. the two sides press from opposing sides (within 60°) and the friction of t
 balanced part of the squeeze on both sides can carry the weight. The palm alone (a
 touch from below, a lateral push) is never firm, whatever it carries at that instant.
 
-Dropped (after release): within the settle window (1 s) the object moves more than
+Dropped (after release): within the settle window (the experiment's
+``settle_after_release_s``, which the trial passes in) the object moves more than
 5 cm relative to the hand (its origin, expressed in the hand's grasp frame, from its
 value at release), or touches the floor.
 """
@@ -41,7 +42,8 @@ GRAVITY_M_PER_S2 = 9.81
 MAX_OPPOSITION_ANGLE_DEG = 60.0
 #: Relative motion of the object in the hand that counts as a drop (m).
 DROP_DISTANCE_M = 0.05
-#: Settle window after the release (s).
+#: Settle window after the release when none is given (s); trials pass the experiment's
+#: ``trial.settle_after_release_s`` instead.
 SETTLE_S = 1.0
 
 
@@ -157,7 +159,8 @@ def floor_geoms(model: mujoco.MjModel, names: tuple[str, ...] = ("floor",)) -> s
 
 
 class DropDetector:
-    """Watches the object after the release: ``dropped`` once it falls away or lands."""
+    """Watches the object after the release: ``dropped`` once it falls away or lands
+    within ``settle_s`` of the release."""
 
     def __init__(
         self,

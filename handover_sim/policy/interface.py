@@ -1,9 +1,10 @@
-"""The release-policy interface and the per-component rate clock."""
+"""The release-policy interface, its typed diagnostics and the per-component rate clock."""
 
 from __future__ import annotations
 
 import abc
 import math
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -11,7 +12,34 @@ import numpy as np
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Action, Observation
 
-__all__ = ["Policy", "RateClock", "contact_detected"]
+__all__ = ["Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series"]
+
+
+def series(plot: str | None = None, *, record: bool = True) -> dict[str, Any]:
+    """Field metadata for a diagnostics field: recorders draw fields sharing ``plot`` in
+    one plot (``/policy/<plot>``); ``record=False`` keeps a field out of recordings."""
+    return {"plot": plot, "record": record}
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class PolicyDiagnostics:
+    """A policy's latest internal state, for recorders and figures.
+
+    Each policy returns its own frozen subclass. Recorders record every field holding a
+    number (bool, int, float) or a fixed-size numeric array, over time, without knowing
+    the policy (`handover_sim.viz.recorder`); other values (result objects) are for
+    readers that know them. Field metadata from `series` groups fields into one plot or
+    keeps one out of recordings. Arrays are the policy's own and must not be written to.
+    """
+
+    #: Simulated time of the policy's last step (s) (recordings have their own timeline).
+    time_s: float = field(default=math.nan, metadata=series(record=False))
+    #: Whether the policy believes the human touches the object.
+    in_contact: bool = False
+    #: Whether the policy has decided to release.
+    released: bool = False
+    #: The reference target r_d the policy asked for last (world, m).
+    reference_target_m: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
 
 
 class Policy(abc.ABC):
@@ -46,8 +74,9 @@ class Policy(abc.ABC):
         """One 1 kHz step: the reference target r_d and whether to open the gripper."""
 
     @abc.abstractmethod
-    def diagnostics(self) -> dict[str, Any]:
-        """The latest internal state (small, for recorders); values are not copied on later steps."""
+    def diagnostics(self) -> PolicyDiagnostics:
+        """The latest internal state as a frozen `PolicyDiagnostics` subclass (small, for
+        recorders; called each step only while a recorder is attached)."""
 
 
 class RateClock:

@@ -3,9 +3,14 @@ compiled scene, stepped at the physics rate (1 kHz).
 
 One step, split so the human and the policy act on the state at the step's start:
     begin_step()  mj_step1: kinematics, M factorisation → ArmState
-    (policy sets r_d from the last observation; human sets its actuators)
+    observe()     the camera sees the hand; the policy's Observation
+    command()     one RobotCommand: r_d within the reach limits, or the release
     end_step()    controller + gripper torques, mj_step2 (forces, F/T sensor,
                   integration), then the observer with the F/T reading
+
+The rig owns what a command means: the operational box and the wrist reach limit
+(`handover_sim.robot.limits`), the release (the arm holds where it is while the gripper
+opens after its latency), the camera, and the handover offset of the vision reach.
 """
 
 from __future__ import annotations
@@ -13,9 +18,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.controller import CartesianController, Gripper
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Observation
+from handover_sim.robot.limits import ReachLimits
 from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
 from handover_sim.sensing.sensors import (
@@ -61,6 +68,11 @@ class RobotRig:
         self._finger_mask[list(self.index.gripper_geoms)] = True
         self._touch_key: int | None = None
         self._touch_mask = self._finger_mask
+        #: The reach limits of the handover (set by `start_handover`); None: r_d unlimited.
+        self.limits: ReachLimits | None = None
+        #: True once a command released the object (latched).
+        self.released = False
+        self._target = np.zeros(3)
 
     # --- setup -----------------------------------------------------------------------
     def set_posture(self, arm_qpos: np.ndarray) -> None:
@@ -114,6 +126,22 @@ class RobotRig:
         self._observing = True
         self.end_step()
 
+    def start_handover(self, *, part_centre_m: np.ndarray, hand_position_m: np.ndarray, box_centre_m: np.ndarray,
+                       box_half_extent_m: np.ndarray, time_s: float = 0.0) -> Observation:
+        """After the grasp and the load measurement: fix the handover offset and the
+        reach limits for this grasp, point the camera at the hand; the first observation.
+
+        The giver knows where on its object people take it: the vision reach brings that
+        part (centre ``part_centre_m``, world) to the hand, so the offset is the TCP minus
+        it (constant: the orientation is held).
+        """
+        self.handover_offset_m = self.state.position - np.asarray(part_centre_m, dtype=float)
+        self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
+                                          half_extent_m=box_half_extent_m)
+        self.released = False
+        self.camera.reset(time_s, hand_position_m)
+        return self.observation(time_s, self.camera.estimate)
+
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
@@ -127,6 +155,45 @@ class RobotRig:
         self.ft_force_world = self.ft.force_world()
         if self._observing:
             self.observer.update(self.state, self.ft_force_world)
+
+    def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
+        """The camera's update with the hand where it is now, then what the policy sees."""
+        return self.observation(time_s, self.camera.update(time_s, hand_position_m))
+
+    def command(self, command: RobotCommand) -> None:
+        """This step's command. Before the release, r_d is kept within the reach limits;
+        the release stops the arm where it is and commands the gripper (it opens after its
+        latency); after it, the arm holds and later commands change nothing."""
+        if self.released:
+            return
+        if self.limits is None:
+            self._target[:] = command.reference_m
+        else:
+            self.limits.apply(command.reference_m, self._target)
+        self.controller.set_target(self._target)
+        if command.release:
+            self.released = True
+            self.controller.set_target(self.state.position.copy())
+            self.gripper.open(self.data)
+
+    def let_go(self, geoms: set[int]) -> bool:
+        """After a release: the fingers have started to open and touch none of ``geoms``."""
+        return self.released and not self.gripper.release_pending and not self.touches(geoms)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The controller's reference target r_d (world, m)."""
+        return self.controller.target
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The controller's filtered reference r (world, m)."""
+        return self.controller.reference
+
+    @property
+    def gripper_opening_m(self) -> float:
+        """Distance between the finger pads (m)."""
+        return float(self.data.qpos[self.index.finger_qpos].sum())
 
     def step(self) -> None:
         """One step with no human or policy in between."""

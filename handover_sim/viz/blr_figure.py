@@ -10,16 +10,23 @@ trials can replace the synthetic ones (``synthetic_panels``) without changing th
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
+from handover_sim.experiment.plan import resolve_job
+from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.policy.active_sensing.contact_model import BayesianContactModel
+from handover_sim.policy.active_sensing.policy import ActiveSensing, ActiveSensingDiagnostics
+from handover_sim.policy.interface import series
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.policy.active_sensing.policy import ActiveSensing
+from handover_sim.trial.frame import StepFrame, TrialInfo
+from handover_sim.trial.loop import Trial
 
-__all__ = ["CONTACTS", "SENSING", "PassiveSensing", "plot_model_example", "simulated_panels", "synthetic_panels"]
+__all__ = ["CONTACTS", "SENSING", "PassiveSensing", "WindowedActiveSensing", "plot_model_example", "simulated_panels",
+           "synthetic_panels"]
 
 #: Rows of the figure: how the robot moved.
 SENSING = ("passive", "active")
@@ -54,7 +61,26 @@ def synthetic_panels(
     return panels
 
 
-class PassiveSensing(ActiveSensing):
+@dataclass(frozen=True, kw_only=True, slots=True)
+class WindowDiagnostics(ActiveSensingDiagnostics):
+    """ActiveSensing's diagnostics with the pairs in its contact-model window."""
+
+    #: The window's (u (m/s), f (N)) pairs, oldest first.
+    window: tuple[np.ndarray, np.ndarray] = field(default=(np.zeros(0), np.zeros(0)),
+                                                  metadata=series(record=False))
+
+
+class WindowedActiveSensing(ActiveSensing):
+    """ActiveSensing whose diagnostics carry the contact-model window (copied each step,
+    so only for the figure's trials)."""
+
+    def diagnostics(self) -> WindowDiagnostics:
+        base = super().diagnostics()
+        values = {name: getattr(base, name) for name in ActiveSensingDiagnostics.__dataclass_fields__}
+        return WindowDiagnostics(**values, window=self.model.data())
+
+
+class PassiveSensing(WindowedActiveSensing):
     """ActiveSensing without its planner: at contact the robot makes one 2 cm move down
     (as when it lowers the object into the hand) and holds there, so the model sees
     downward motion only; it never releases. Used for the passive rows of the figure."""
@@ -73,63 +99,30 @@ class PassiveSensing(ActiveSensing):
 
 
 class _WindowSnapshot:
-    """A trial recorder that keeps the policy's contact-model window at a moment."""
+    """A trial recorder that keeps the policy's contact-model window at a moment: at the
+    release, ``after_contact_s`` after the first contact, or at the end."""
 
     def __init__(self, after_contact_s: float) -> None:
         self.after_contact_s = after_contact_s
         self.data: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
         self._taken = False
+        self._last: WindowDiagnostics | None = None
 
-    def start(self, trial) -> None:
+    def start(self, info: TrialInfo, frame: StepFrame) -> None:
         pass
 
-    def event(self, trial, name: str) -> None:
-        if name == "release" and not self._taken:
-            self.data, self._taken = trial.policy.model.data(), True
+    def step(self, frame: StepFrame) -> None:
+        if frame.diagnostics is not None:
+            self._last = frame.diagnostics
+        if self._taken or self._last is None:
+            return
+        contact = frame.truth.first_contact_time_s
+        if "release" in frame.events or (contact is not None and frame.time_s >= contact + self.after_contact_s):
+            self.data, self._taken = self._last.window, True
 
-    def step(self, trial) -> None:
-        contact = trial.first_contact_time_s
-        if not self._taken and contact is not None and trial.time_s >= contact + self.after_contact_s:
-            self.data, self._taken = trial.policy.model.data(), True
-
-    def finish(self, trial, result) -> None:
-        if not self._taken:
-            self.data = trial.policy.model.data()
-
-
-#: The human behaviour standing for each column in simulated trials.
-SIMULATED_BEHAVIOURS = {"light touch": "touch_from_below", "firm grasp": "firm_grasp"}
-
-
-def simulated_panels(
-    *, participant: str = "X03", population: str = "pilot", object_name: str = "potted_meat_can", seed: int = 0,
-    duration_s: float = 8.0,
-) -> dict[tuple[str, str], tuple[np.ndarray, np.ndarray]]:
-    """(u, f) per panel from simulated trials: the pairs in the robot's contact-model
-    window (the last 200 at 200 Hz) at the release or at the end of the trial, with
-    ActiveSensing (active rows) or `PassiveSensing` (passive rows)."""
-    from dataclasses import replace
-
-    from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-    from handover_sim.trial.loop import Trial
-
-    methods = {"passive": f"{__name__}:PassiveSensing", "active": "active_sensing"}
-    # Passive rows: the window 1 s after first contact (it holds the lowering move);
-    # active rows: the window at release, or at the end of the trial.
-    snapshot_after_contact_s = {"passive": 1.0, "active": math.inf}
-    panels = {}
-    for sensing in SENSING:
-        for contact in CONTACTS:
-            spec = TrialSpec(
-                trial_id=f"figure/{sensing}/{contact}", experiment="figure", participant=participant,
-                population=population, object=object_name, method=methods[sensing], session_order=0,
-                plan_index=0, seed=seed, behaviour=SIMULATED_BEHAVIOURS[contact],
-                settings=replace(TrialSettings(), max_duration_s=duration_s),
-            )
-            window = _WindowSnapshot(snapshot_after_contact_s[sensing])
-            Trial(spec).run(window)
-            panels[sensing, contact] = window.data
-    return panels
+    def finish(self, info: TrialInfo, result) -> None:
+        if not self._taken and self._last is not None:
+            self.data = self._last.window
 
 
 def plot_model_example(

@@ -1,4 +1,5 @@
-"""Experiment files → trial plans: the paper's balanced design, seeds, bad input."""
+"""Experiment files → trial plans (experiment/protocol.py, experiment/plan.py): the paper's
+balanced design, seeds, bad input."""
 
 import textwrap
 from collections import Counter
@@ -7,7 +8,8 @@ import numpy as np
 import pytest
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.protocol import assign_objects, load_experiment, plan, resolve_names, trial_seed
+from handover_sim.experiment.plan import assign_objects, plan, trial_seed
+from handover_sim.experiment.protocol import load_experiment, resolve_names
 
 
 def _write(tmp_path, body: str, name: str = "exp.toml"):

@@ -21,6 +21,7 @@ import numpy as np
 
 from handover_sim.human.behaviours import Range
 from handover_sim.human.population import ParticipantProfile, profiles_to_toml
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.trial.loop import Trial
 
@@ -70,7 +71,7 @@ class ProbeTrial:
             session_order=0, plan_index=0, seed=seed, behaviour=behaviour,
             settings=TrialSettings(max_duration_s=60.0),
         )
-        self.trial = trial = Trial(spec)
+        self.trial = trial = Trial(resolve_job(spec))
         trial.setup()
         self.rig, self.agent, self.data = trial.rig, trial.agent, trial.data
         self.load_n = trial.load_n

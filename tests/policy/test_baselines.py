@@ -52,7 +52,7 @@ def test_weight_thr_at_max_of_point8_load_and_half_newton(load, threshold):
 def test_weight_thr_ignores_lateral_and_downward_force():
     policy = load_policy("weight_thr")
     assert first_release(policy, [np.array([9.0, 9.0, -9.0])] * 20) is None
-    assert policy.diagnostics()["release_threshold_n"] == pytest.approx(4.0)
+    assert policy.diagnostics().release_threshold_n == pytest.approx(4.0)
 
 
 def test_release_is_latched():
@@ -81,7 +81,7 @@ def test_reach_with_vision_then_latch_q_on_contact(cls):
     # Still in contact, the robot was pushed: the latched q is kept.
     a = policy.step(observation(0.2, touch, q=q1 + 0.01, p=p))
     np.testing.assert_allclose(a.reference_m, q1)
-    assert policy.diagnostics()["in_contact"]
+    assert policy.diagnostics().in_contact
     # Contact lost: back to the hand.
     a = policy.step(observation(0.3, np.zeros(3), q=q1, p=p))
     np.testing.assert_allclose(a.reference_m, p)

@@ -1,20 +1,25 @@
 """One handover trial (handover_sim/trial/loop.py) through the real robot and the human:
 the ``handover-sim trial`` command's JSON, determinism, and every object × behaviour
-running without MuJoCo warnings or non-finite values."""
+running without MuJoCo warnings or non-finite values; the reach limits the rig applies."""
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 
 from handover_sim.cli import main
 from handover_sim.human.behaviours import OVERRIDES
 from handover_sim.objects import load_catalog
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-from handover_sim.trial.loop import NONDETERMINISTIC_COLUMNS, Trial
+from handover_sim.robot.limits import WRIST_REACH_M
+from handover_sim.trial.loop import Trial
+from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 
 REQUIRED = ("outcome", "firm", "dropped", "first_contact_time_s", "release_time_s", "handover_time_s", "behaviours")
 
@@ -41,8 +46,12 @@ def _spec(obj: str, seed: int, *, behaviour: str | None = None, method: str = "f
                      behaviour=behaviour, settings=TrialSettings(max_duration_s=max_s))
 
 
+def _trial(spec: TrialSpec) -> Trial:
+    return Trial(resolve_job(spec))
+
+
 def _row(spec: TrialSpec) -> dict:
-    row = Trial(spec).run().to_row()
+    row = _trial(spec).run().to_row()
     for key in NONDETERMINISTIC_COLUMNS:
         row.pop(key, None)
     return row
@@ -59,19 +68,21 @@ def test_same_seed_identical_result_different_seeds_different_timings():
 
 
 class _Checks:
-    """Recorder: no applied forces ever, the hand never inside the robot for long."""
+    """Recorder: no applied forces ever (read from the trial's data: a test probe)."""
 
-    def __init__(self) -> None:
+    def __init__(self, trial: Trial) -> None:
+        self.trial = trial
         self.applied = False
+        self.frames = 0
 
-    def start(self, trial) -> None: ...
+    def start(self, info, frame) -> None: ...
 
-    def event(self, trial, name) -> None: ...
+    def finish(self, info, result) -> None: ...
 
-    def finish(self, trial, result) -> None: ...
-
-    def step(self, trial) -> None:
-        self.applied |= bool(trial.data.xfrc_applied.any() or trial.data.qfrc_applied.any())
+    def step(self, frame) -> None:
+        self.frames += 1
+        data = self.trial.data
+        self.applied |= bool(data.xfrc_applied.any() or data.qfrc_applied.any())
 
 
 @pytest.mark.parametrize("behaviour", list(OVERRIDES))
@@ -79,8 +90,9 @@ def test_every_object_and_behaviour_runs_clean(behaviour):
     """Each object with each forced behaviour for 1.5 s (build, reach, first contact);
     a MuJoCo warning or a non-finite state would end the trial as sim_error."""
     for i, name in enumerate(sorted(load_catalog())):
-        checks = _Checks()
-        result = Trial(_spec(name, 100 + i, behaviour=behaviour, max_s=1.5)).run(checks)
+        trial = _trial(_spec(name, 100 + i, behaviour=behaviour, max_s=1.5))
+        checks = _Checks(trial)
+        result = trial.run(checks)
         assert result.outcome != "sim_error", f"{name} × {behaviour}: {result.reason}"
         assert not checks.applied, f"{name} × {behaviour}: applied forces"
         assert math.isfinite(result.peak_force_n) and result.peak_force_n < 100.0, f"{name} × {behaviour}"
@@ -91,7 +103,7 @@ def test_vision_offset_brings_the_receivers_part_to_the_palm():
     p + offset puts that part (not the robot's fingers) at p."""
     from handover_sim.objects.geometry import human_grasp_box
 
-    trial = Trial(_spec("toothbrush", 1))
+    trial = _trial(_spec("toothbrush", 1))
     trial.setup()
     centre, _ = human_grasp_box(trial.object)
     xmat = trial.data.xmat[trial.object_id].reshape(3, 3)
@@ -103,20 +115,61 @@ def test_vision_offset_brings_the_receivers_part_to_the_palm():
 
 @pytest.mark.parametrize("obj", ["mug", "toothbrush"])
 def test_targets_keep_the_wrist_within_reach(obj):
-    from handover_sim.trial.loop import WRIST_REACH_M
-
-    trial = Trial(_spec(obj, 1))
+    trial = _trial(_spec(obj, 1))
     trial.setup()
+    limits = trial.rig.limits
     for target in ([0.80, 0.0, 0.57], [0.80, 0.2, 0.27], [0.55, 0.0, 0.40]):
         t = np.array(target, float)
         before = t.copy()
-        trial._within_reach(t)
-        wrist = t + trial._wrist_from_tcp - trial._shoulder
-        assert np.linalg.norm(wrist) <= WRIST_REACH_M + 1e-9
+        limits.within_reach(t)
+        assert limits.wrist_distance_m(t) <= WRIST_REACH_M + 1e-9
         if obj == "toothbrush":  # side grasp: the wrist is never near the limit
             np.testing.assert_allclose(t, before)
     # From above, the far high corner of the box is out of reach: it is pulled in.
     if obj == "mug":
         t = np.array([0.80, 0.0, 0.57])
-        trial._within_reach(t)
+        limits.within_reach(t)
         assert t[0] < 0.80
+
+
+def test_rig_clips_commands_to_the_box_and_holds_after_the_release():
+    """One command per step: r_d outside the operational box is clipped into it; the
+    release stops the arm where it is, and later commands move nothing."""
+    from handover_sim.robot.command import RobotCommand
+
+    trial = _trial(_spec("toothbrush", 1))
+    trial.setup()
+    rig, limits = trial.rig, trial.rig.limits
+    rig.begin_step()
+    rig.command(RobotCommand(limits.box_hi_m + 1.0))
+    np.testing.assert_allclose(rig.target, limits.box_hi_m)
+    rig.end_step()
+    rig.begin_step()
+    here = rig.state.position.copy()
+    rig.command(RobotCommand(limits.box_lo_m, release=True))
+    assert rig.released
+    np.testing.assert_allclose(rig.target, here)
+    rig.end_step()
+    rig.begin_step()
+    rig.command(RobotCommand(limits.box_lo_m))
+    np.testing.assert_allclose(rig.target, here)
+    rig.end_step()
+    assert not rig.let_go(trial.object_geoms)  # the gripper's latency: not open yet
+
+
+def test_drop_watch_lasts_the_experiments_settle_time():
+    """The settle time of the experiment is the drop watch's window: with 2 s, an object
+    that leaves the hand 1.5 s after the let-go is a drop (the watch used to stop at a
+    fixed 1 s)."""
+    trial = _trial(replace(_spec("toothbrush", 1), settings=TrialSettings(settle_after_release_s=2.0)))
+    trial.setup()
+    model, data, drop = trial.model, trial.data, trial.watch.drop
+    drop.start(data, 0.0)
+    assert not drop.update(data, 1.0)
+    # Move the object 10 cm away from the hand, as if it slipped out 1.5 s after the let-go.
+    joint = model.body_jntadr[trial.object_id]
+    data.qpos[model.jnt_qposadr[joint] + 2] -= 0.10
+    mujoco.mj_forward(model, data)
+    assert drop.update(data, 1.5)
+    assert drop.reason == "fell_from_hand"
+    assert not trial.watch.settled(1.5) or drop.dropped

@@ -1,10 +1,11 @@
-"""Rerun recordings of trials (handover_sim/viz/recording.py), read back with rerun's own reader."""
+"""Rerun recordings of trials (handover_sim/viz/recorder.py and its parts, fed with the
+trial's frames), read back with rerun's own reader."""
 
 from __future__ import annotations
 
 import copy
 from collections import Counter
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import mujoco
@@ -12,7 +13,10 @@ import numpy as np
 import pytest
 import rerun as rr
 
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.policy.baselines.force_thr import ForceThr
+from handover_sim.policy.baselines.threshold import ThresholdDiagnostics
 from handover_sim.viz.recording import (
     POSE_RATE_HZ,
     SIGNAL_RATE_HZ,
@@ -22,6 +26,10 @@ from handover_sim.viz.recording import (
     recording_path,
 )
 from handover_sim.trial.loop import Trial
+
+
+def _trial(method: str, behaviour: str | None, max_duration_s: float, seed: int = 3) -> Trial:
+    return Trial(resolve_job(_spec(method, behaviour, max_duration_s, seed)))
 
 
 def _spec(method: str, behaviour: str | None, max_duration_s: float, seed: int = 3) -> TrialSpec:
@@ -68,7 +76,7 @@ class Rrd:
 def recorded(tmp_path_factory):
     """ActiveSensing hands the toothbrush to a firm grasp: contact, probing, release, settle."""
     path = tmp_path_factory.mktemp("rec") / "trial.rrd"
-    trial = Trial(_spec("active_sensing", "firm_grasp", 4.0))
+    trial = _trial("active_sensing", "firm_grasp", 4.0)
     recorder = TrialRecorder.to_file(path)
     result = trial.run(recorder)
     assert result.released, f"the scenario must release within the cap: {result.outcome} {result.reason}"
@@ -187,14 +195,12 @@ def test_keep_failed_writes_only_failures(recorded, tmp_path):
     trial, result, _, _ = recorded
     assert result.outcome == "success"
     recorder = TrialRecorder(tmp_path, keep="failed")
-    recorder.start(trial)
-    recorder.finish(trial, result)
+    recorder.finish(trial.info, result)
     assert recorder.written is None and list(tmp_path.iterdir()) == []
     failed = copy.copy(result)
     failed.outcome = "premature_release"
     recorder = TrialRecorder(tmp_path, keep="failed")
-    recorder.start(trial)
-    recorder.finish(trial, failed)
+    recorder.finish(trial.info, failed)
     # Written atomically: the final file only, no temporary left beside it.
     assert [p.name for p in tmp_path.iterdir()] == ["X01__toothbrush__active_sensing.rrd"]
     assert recorder.written == recording_path(tmp_path, trial.spec.trial_id)
@@ -202,7 +208,7 @@ def test_keep_failed_writes_only_failures(recorded, tmp_path):
 
 def test_drop_is_an_event(tmp_path):
     """ForceThr lets go at the first touch from below: the toothbrush falls, the drop is recorded."""
-    trial = Trial(_spec("force_thr", "touch_from_below", 3.0, seed=0))
+    trial = _trial("force_thr", "touch_from_below", 3.0, seed=0)
     recorder = TrialRecorder.to_file(tmp_path / "drop.rrd")
     result = trial.run(recorder)
     assert result.dropped, result
@@ -210,8 +216,47 @@ def test_drop_is_an_event(tmp_path):
     times, texts = rrd.column("/events/drop", "TextLog:text")
     assert len(times) == 1 and "dropped" in texts[0][0]
     assert times[0] == pytest.approx(trial.drop.t_dropped or result.end_time_s, abs=2e-3)
-    # Baselines have no contact model: their release signal and threshold are recorded instead.
+    # Baselines have no contact model: their diagnostics' fields are recorded instead, the
+    # release signal and threshold in one plot.
     assert "/model/w_up" not in rrd.rows and rrd.rows["/policy/release"] > 0
+    assert {"/policy/in_contact", "/policy/released", "/policy/reference_target_m"} <= set(rrd.rows)
+    _, release = rrd.column("/policy/release", "Scalars:scalars")
+    assert release[-1][1] == pytest.approx(1.0)  # ForceThr's 1 N threshold
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class _CountingDiagnostics(ThresholdDiagnostics):
+    steps: int = 0
+    label: str = "not a number: not recorded"
+
+
+class CountingForceThr(ForceThr):
+    """A new policy with its own diagnostics field, unknown to the recorder."""
+
+    def reset(self, load_n, obs) -> None:
+        super().reset(load_n, obs)
+        self._steps = 0
+
+    def step(self, obs):
+        self._steps += 1
+        return super().step(obs)
+
+    def diagnostics(self) -> _CountingDiagnostics:
+        base = super().diagnostics()
+        values = {f.name: getattr(base, f.name) for f in fields(ThresholdDiagnostics)}
+        return _CountingDiagnostics(**values, steps=self._steps)
+
+
+def test_a_new_policys_diagnostics_are_recorded_from_its_fields(tmp_path):
+    job = replace(resolve_job(_spec("force_thr", None, 0.3)), policy_class=CountingForceThr)
+    recorder = TrialRecorder.to_file(tmp_path / "new.rrd")
+    Trial(job).run(recorder)
+    rrd = Rrd(tmp_path / "new.rrd")
+    times, steps = rrd.column("/policy/steps", "Scalars:scalars")
+    # At 200 Hz (and the first step) over the 0.3 s, the count the policy kept.
+    assert len(times) == 1 + 300 // 5
+    np.testing.assert_allclose([s[0] for s in steps], np.round(times * 1000))
+    assert not any("label" in path for path in rrd.rows)
 
 
 def test_recording_filename_is_filesystem_safe():
@@ -235,7 +280,7 @@ def test_trial_that_never_started_records_its_text(recorded, tmp_path):
     failed = copy.copy(result)
     failed.outcome, failed.reason = "sim_error", "MuJoCo warning during setup"
     recorder = TrialRecorder.to_file(tmp_path / "setup.rrd")
-    recorder.finish(trial, failed)
+    recorder.finish(trial.info, failed)
     rrd = Rrd(tmp_path / "setup.rrd")
     assert {"/trial/spec", "/trial/outcome"} <= rrd.static
     assert set(rrd.rows) == {"/events/outcome"}

@@ -14,11 +14,11 @@ from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.policy.active_sensing.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.active_sensing.planner import PlanResult, ProbePlanner
-from handover_sim.policy.interface import Policy, RateClock, contact_detected
+from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, contact_detected, series
 from handover_sim.config import check
 from handover_sim.policy.reach import vision_target
 
-__all__ = ["ActiveSensing", "ActiveSensingConfig"]
+__all__ = ["ActiveSensing", "ActiveSensingConfig", "ActiveSensingDiagnostics"]
 
 _STEP_RATE_HZ = 1.0 / CONTROL_DT_S
 
@@ -91,6 +91,26 @@ class ActiveSensingConfig:
         check(self.n_candidates >= 1, "n_candidates", f"must be ≥ 1, got {self.n_candidates}")
         check(self.candidate_range_m >= 0, "candidate_range_m", f"must be ≥ 0 m, got {self.candidate_range_m}")
         check(self.regularization_per_m >= 0, "regularization_per_m", f"must be ≥ 0, got {self.regularization_per_m}")
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ActiveSensingDiagnostics(PolicyDiagnostics):
+    """ActiveSensing's state: the contact model's posterior, the last firmness check and
+    the last plan. Recorders draw the weight means with their c-confidence band and every
+    firmness check from these (`handover_sim.viz.recorder`)."""
+
+    #: Posterior mean m of the weights [upward, downward] (N·s/m).
+    model_mean: np.ndarray = field(default_factory=lambda: np.zeros(2), metadata=series(record=False))
+    #: Posterior covariance S ((N·s/m)², 2×2).
+    model_cov: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)), metadata=series(record=False))
+    #: The confidence level c of the firmness check (for the band).
+    confidence: float = field(default=math.nan, metadata=series(record=False))
+    #: Pairs in the contact model's window.
+    window_len: int = 0
+    #: The latest firm-grasp check (None before the first).
+    firmness: FirmnessResult | None = None
+    #: The latest probing plan (None before the first contact).
+    plan: PlanResult | None = None
 
 
 class ActiveSensing(Policy):
@@ -184,15 +204,8 @@ class ActiveSensing(Policy):
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
 
-    def diagnostics(self) -> dict[str, Any]:
-        return {
-            "time_s": self._time_s,
-            "in_contact": self._in_contact,
-            "released": self._released,
-            "model_mean": self.model.mean,
-            "model_cov": self.model.cov,
-            "window_len": len(self.model),
-            "firmness": self._firmness,
-            "plan": self._plan,
-            "reference_target_m": np.array(self._target),
-        }
+    def diagnostics(self) -> ActiveSensingDiagnostics:
+        return ActiveSensingDiagnostics(
+            time_s=self._time_s, in_contact=self._in_contact, released=self._released,
+            reference_target_m=np.array(self._target), model_mean=self.model.mean, model_cov=self.model.cov,
+            confidence=self.config.confidence, window_len=len(self.model), firmness=self._firmness, plan=self._plan)

@@ -49,5 +49,5 @@ class ForceThr(ThresholdPolicy):
     def fires(self, signal: float) -> bool:
         return signal > self.config.release_force_n
 
-    def diagnostics(self) -> dict:
-        return super().diagnostics() | {"release_threshold_n": self.config.release_force_n}
+    def threshold_n(self) -> float:
+        return self.config.release_force_n

@@ -4,16 +4,27 @@ from __future__ import annotations
 
 import abc
 import math
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.policy.interface import Policy, RateClock
+from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, series
 from handover_sim.config import check
 from handover_sim.policy.reach import ContactHold
 
-__all__ = ["ThresholdPolicy", "check_rates"]
+__all__ = ["ThresholdDiagnostics", "ThresholdPolicy", "check_rates"]
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ThresholdDiagnostics(PolicyDiagnostics):
+    """A threshold baseline's state: the monitored signal and the threshold it must cross."""
+
+    #: The monitored force at the last release check (N).
+    release_signal_n: float = field(default=math.nan, metadata=series("release"))
+    #: The threshold it is compared with (N).
+    release_threshold_n: float = field(default=math.nan, metadata=series("release"))
 
 
 def check_rates(cfg: Any) -> None:
@@ -64,11 +75,11 @@ class ThresholdPolicy(Policy):
             self._hold.update(obs)
         return Action(reference_m=self._hold.target.copy(), release=self._released)
 
-    def diagnostics(self) -> dict[str, Any]:
-        return {
-            "time_s": self._time_s,
-            "in_contact": self._hold.in_contact,
-            "released": self._released,
-            "release_signal_n": self._signal,
-            "reference_target_m": np.array(self._hold.target),
-        }
+    @abc.abstractmethod
+    def threshold_n(self) -> float:
+        """The threshold ``fires`` compares the signal with (N), for diagnostics."""
+
+    def diagnostics(self) -> ThresholdDiagnostics:
+        return ThresholdDiagnostics(time_s=self._time_s, in_contact=self._hold.in_contact, released=self._released,
+                                    reference_target_m=np.array(self._hold.target),
+                                    release_signal_n=self._signal, release_threshold_n=self.threshold_n())

@@ -58,5 +58,3 @@ class WeightThr(ThresholdPolicy):
     def fires(self, signal: float) -> bool:
         return signal >= self.threshold_n()
 
-    def diagnostics(self) -> dict:
-        return super().diagnostics() | {"release_threshold_n": self.threshold_n()}

@@ -19,10 +19,10 @@ def test_releases_on_firm_grasp_after_probing():
     t_release, actions = run(policy, firm_grasp(Q0[2]), hand_m=HAND, seconds=6.0)
     assert t_release is not None and t_release < 1.0, t_release
     d = policy.diagnostics()
-    assert d["released"] and d["firmness"].firm
+    assert d.released and d.firmness.firm
     # Reaching only pushes down; the release needed an upward probe first.
     assert max(a.reference_m[2] for a in actions) > Q0[2] + 0.005
-    w = d["model_mean"]
+    w = d.model_mean
     assert w[0] < -15.0 and w[1] < -15.0  # both segments resist
 
 
@@ -31,9 +31,9 @@ def test_holds_on_touch_from_below():
     t_release, actions = run(policy, touch_from_below(Q0[2]), hand_m=HAND, seconds=6.0)
     assert t_release is None
     d = policy.diagnostics()
-    assert not d["firmness"].firm
-    assert d["firmness"].targets[1].feasible  # it pushes up …
-    assert not d["firmness"].targets[2].feasible  # … but cannot pull down
+    assert not d.firmness.firm
+    assert d.firmness.targets[1].feasible  # it pushes up …
+    assert not d.firmness.targets[2].feasible  # … but cannot pull down
     assert max(a.reference_m[2] for a in actions) > Q0[2] + 0.005  # although probed upward
 
 

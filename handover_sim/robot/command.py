@@ -1,0 +1,22 @@
+"""What the trial gives the robot each step: one command (reference, release)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["RobotCommand"]
+
+
+@dataclass(frozen=True, slots=True)
+class RobotCommand:
+    """One step's command to the rig (see `handover_sim.robot.rig.RobotRig.command`).
+
+    ``reference_m`` is the desired reference r_d (world, m) before the rig's reach limits;
+    ``release`` opens the gripper (latched by the rig: from then on the arm holds still
+    while the fingers open, whatever later commands say).
+    """
+
+    reference_m: np.ndarray
+    release: bool = False

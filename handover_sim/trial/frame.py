@@ -1,0 +1,135 @@
+"""What a trial tells the outside while it runs: one frozen frame per step.
+
+Recorders (`handover_sim.viz.recorder`, figure snapshots, test probes) implement
+`Recorder` and see a trial only through these records:
+
+- `TrialInfo` once, when the trial is built: its identity, the object, the compiled
+  model (for shapes) and the settings;
+- a `StepFrame` at the start (step 0, after the grasp and the load measurement) and
+  after every physics step: time, the policy's observation and action, the robot's
+  state, the ground truth (the human's sensed contacts, behaviour and phase, object
+  pose, labels) and the policy's typed diagnostics;
+- the `TrialResult` at the end.
+
+Frames are built only while a recorder is attached (the loop without one builds none).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.human.hand import HumanSense
+from handover_sim.objects.catalog import ObjectSpec
+from handover_sim.policy.interface import PolicyDiagnostics
+from handover_sim.sensing.observation import Action, Observation
+from handover_sim.trial.result import TrialResult
+
+__all__ = ["GroundTruth", "Recorder", "RobotFrame", "StepFrame", "TrialInfo"]
+
+
+@dataclass(frozen=True, eq=False)
+class TrialInfo:
+    """A built trial: who, what, with which method, on which compiled scene."""
+
+    spec: TrialSpec
+    object: ObjectSpec
+    #: The compiled scene (read-only for recorders: shapes, body tree, timestep).
+    model: mujoco.MjModel
+    #: Body id of the handed object.
+    object_body: int
+    #: The policy's class name (for titles).
+    policy_name: str
+
+    @property
+    def settings(self) -> TrialSettings:
+        return self.spec.settings
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RobotFrame:
+    """The robot at the end of a step (world frame, m, N)."""
+
+    #: TCP position q.
+    tcp_m: np.ndarray
+    #: The controller's target r_d (after the reach limits) and filtered reference r.
+    target_m: np.ndarray
+    reference_m: np.ndarray
+    #: The wrist F/T wrench as last read (sensor frame, N and N·m).
+    ft_wrench: np.ndarray
+    #: Distance between the finger pads.
+    gripper_opening_m: float
+    #: The load L measured at the start (N).
+    load_n: float
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class GroundTruth:
+    """What the simulator knows and the policy does not."""
+
+    #: The human's sensed contacts with the object at the end of the step (None at step 0
+    #: before the first contact query).
+    sense: HumanSense | None
+    #: The human's behaviour primitive and ``<primitive>.<phase>``.
+    behaviour: str
+    phase: str
+    #: The object's pose (world): position (m) and quaternion (w, x, y, z).
+    object_position_m: np.ndarray
+    object_quat_wxyz: np.ndarray
+    #: Labels so far.
+    first_contact_time_s: float | None
+    release_time_s: float | None
+    fingers_open_time_s: float | None
+    dropped: bool
+    drop_reason: str
+
+    @property
+    def human_contact_n(self) -> float:
+        """Summed normal force of the object on palm, thumb and fingers (N)."""
+        s = self.sense
+        return 0.0 if s is None else s.palm_n + s.thumb_n + s.finger_n
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class StepFrame:
+    """One physics step of a trial, as it ended."""
+
+    #: Step count (0 at the start) and simulated time (s).
+    step: int
+    time_s: float
+    #: What the policy saw this step, and what it answered (None once it has released:
+    #: the policy is no longer asked).
+    observation: Observation
+    action: Action | None
+    #: The policy's diagnostics after this step (None once released).
+    diagnostics: PolicyDiagnostics | None
+    robot: RobotFrame
+    truth: GroundTruth
+    #: Poses of every body (world): positions (nbody × 3) and quaternions (nbody × 4, wxyz).
+    body_xpos: np.ndarray
+    body_xquat: np.ndarray
+    #: What happened this step, in order: "behaviour:<name>", "release", "first_contact",
+    #: "fingers_open".
+    events: tuple[str, ...] = ()
+
+    @property
+    def released(self) -> bool:
+        return self.truth.release_time_s is not None
+
+
+class Recorder(Protocol):
+    """Receives a trial's records as it runs (see the module docstring)."""
+
+    def start(self, info: TrialInfo, frame: StepFrame) -> None: ...
+
+    def step(self, frame: StepFrame) -> None: ...
+
+    def finish(self, info: TrialInfo, result: TrialResult) -> None: ...
