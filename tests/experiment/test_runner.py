@@ -14,7 +14,7 @@ import pytest
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.store import RunFolder
 from handover_sim.experiment.runner import run_protocol
-from handover_sim.trial.loop import NONDETERMINISTIC_COLUMNS
+from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 
 TINY = """
 name = "tiny"
