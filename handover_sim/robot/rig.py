@@ -66,6 +66,7 @@ class RobotRig:
         self.ft_force_world = np.zeros(3)
         self._finger_mask = np.zeros(model.ngeom, bool)
         self._finger_mask[list(self.index.gripper_geoms)] = True
+        self._finger_qpos = tuple(int(i) for i in self.index.finger_qpos)
         self._touch_key: int | None = None
         self._touch_mask = self._finger_mask
         #: The reach limits of the handover (set by `start_handover`); None: r_d unlimited.
@@ -191,9 +192,15 @@ class RobotRig:
         return self.controller.reference
 
     @property
+    def wrench(self) -> np.ndarray:
+        """The wrist F/T wrench as last read (sensor frame, N and N·m)."""
+        return self.ft.wrench
+
+    @property
     def gripper_opening_m(self) -> float:
         """Distance between the finger pads (m)."""
-        return float(self.data.qpos[self.index.finger_qpos].sum())
+        qpos, (left, right) = self.data.qpos, self._finger_qpos
+        return float(qpos[left] + qpos[right])
 
     def step(self) -> None:
         """One step with no human or policy in between."""

@@ -17,7 +17,7 @@ Frames are built only while a recorder is attached (the loop without one builds 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import mujoco
 import numpy as np
@@ -54,8 +54,12 @@ class TrialInfo:
         return float(self.model.opt.timestep)
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class RobotFrame:
+# The per-step records are named tuples: immutable like frozen dataclasses, but about a
+# third of their construction cost, and three are built every 1 kHz step while a recorder
+# listens (`protocol --record failed`, the default, attaches one to every trial).
+
+
+class RobotFrame(NamedTuple):
     """The robot at the end of a step (world frame, m, N)."""
 
     #: TCP position q.
@@ -71,12 +75,10 @@ class RobotFrame:
     load_n: float
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class GroundTruth:
+class GroundTruth(NamedTuple):
     """What the simulator knows and the policy does not."""
 
-    #: The human's sensed contacts with the object at the end of the step (None at step 0
-    #: before the first contact query).
+    #: The human's sensed contacts with the object at the end of the step.
     sense: HumanSense | None
     #: The human's behaviour primitive and ``<primitive>.<phase>``.
     behaviour: str
@@ -84,7 +86,7 @@ class GroundTruth:
     #: The object's pose (world): position (m) and quaternion (w, x, y, z).
     object_position_m: np.ndarray
     object_quat_wxyz: np.ndarray
-    #: Labels so far.
+    #: Labels so far (times in s, None until they happen).
     first_contact_time_s: float | None
     release_time_s: float | None
     fingers_open_time_s: float | None
@@ -98,9 +100,9 @@ class GroundTruth:
         return 0.0 if s is None else s.palm_n + s.thumb_n + s.finger_n
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class StepFrame:
-    """One physics step of a trial, as it ended."""
+class StepFrame(NamedTuple):
+    """One physics step of a trial, as it ended. Arrays are copies owned by the frame
+    (views into them for the object pose); readers must not write to them."""
 
     #: Step count (0 at the start) and simulated time (s).
     step: int

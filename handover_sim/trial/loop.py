@@ -116,6 +116,7 @@ class Trial:
             hand_position_m=self.hand.palm_position(), box_centre_m=self.settings.start_pose.center_m,
             box_half_extent_m=self.settings.workspace_half_extent_m, time_s=0.0)
         self.policy.reset(self.load_n, self.observation)
+        self.sense = self.hand.sense(self.object_id, 0.0, object_geoms=self.object_geoms)
 
     def _check(self, where: str) -> None:
         data = self.data
@@ -131,7 +132,6 @@ class Trial:
         result = self.result
         try:
             self.setup()
-            self.sense = self.hand.sense(self.object_id, 0.0, object_geoms=self.object_geoms)
             if recorder:
                 recorder.start(self.info, self._frame(0, None, None, ()))
             self._loop(recorder)
@@ -201,7 +201,7 @@ class Trial:
                 watch.drop.update(data, t)
             if recorder:
                 # Frames only while a recorder listens: without one the loop copies nothing.
-                recorder.step(self._frame(steps, action, self.policy.diagnostics() if action else None,
+                recorder.step(self._frame(steps, action, self.policy.diagnostics() if action is not None else None,
                                           tuple(events)))
                 events.clear()
             if steps % CHECK_EVERY == 0:
@@ -221,14 +221,11 @@ class Trial:
     def _frame(self, step: int, action: Action | None, diagnostics, events: tuple[str, ...]) -> StepFrame:
         """This step as a frozen frame (copies of everything that changes)."""
         rig, data, watch, drop = self.rig, self.data, self.watch, self.watch.drop
-        robot = RobotFrame(tcp_m=rig.state.position.copy(), target_m=rig.target.copy(),
-                           reference_m=rig.reference.copy(), ft_wrench=np.array(rig.ft.wrench, dtype=float),
-                           gripper_opening_m=rig.gripper_opening_m, load_n=rig.load_n)
-        truth = GroundTruth(
-            sense=self.sense, behaviour=self.agent.behaviour, phase=self.agent.phase_name,
-            object_position_m=data.xpos[self.object_id].copy(), object_quat_wxyz=data.xquat[self.object_id].copy(),
-            first_contact_time_s=watch.first_contact_time_s, release_time_s=watch.release_time_s,
-            fingers_open_time_s=watch.open_time_s, dropped=bool(drop.dropped), drop_reason=drop.reason)
-        return StepFrame(step=step, time_s=self.time_s, observation=self.observation, action=action,
-                         diagnostics=diagnostics, robot=robot, truth=truth, body_xpos=data.xpos.copy(),
-                         body_xquat=data.xquat.copy(), events=events)
+        xpos, xquat = data.xpos.copy(), data.xquat.copy()
+        robot = RobotFrame(rig.state.position.copy(), rig.target.copy(), rig.reference.copy(), rig.wrench.copy(),
+                           rig.gripper_opening_m, rig.load_n)
+        agent = self.agent
+        truth = GroundTruth(self.sense, agent.behaviour, agent.phase_name, xpos[self.object_id], xquat[self.object_id],
+                            watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
+                            drop.reason)
+        return StepFrame(step, self.time_s, self.observation, action, diagnostics, robot, truth, xpos, xquat, events)

@@ -93,6 +93,7 @@ class PassiveSensing(WindowedActiveSensing):
         super().step(obs)
         if self._in_contact and self._lowered is None:
             self._lowered = np.asarray(obs.position_m, dtype=float) - np.array([0.0, 0.0, 0.02])
+            self._state_changed(obs.time_s)
         if self._lowered is not None:
             self._target = self._lowered.copy()
         return Action(reference_m=self._target.copy(), release=False)

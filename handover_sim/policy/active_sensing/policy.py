@@ -148,6 +148,7 @@ class ActiveSensing(Policy):
         self._firmness: FirmnessResult | None = None
         self._plan: PlanResult | None = None
         self._time_s = math.nan
+        self._diagnostics: ActiveSensingDiagnostics | None = None
 
     def reset(self, load_n: float, obs: Observation) -> None:
         self.model.reset()
@@ -160,21 +161,22 @@ class ActiveSensing(Policy):
         self._model_contact = False
         self._firmness = None
         self._plan = None
-        self._time_s = obs.time_s
+        self._state_changed(obs.time_s)
 
     def step(self, obs: Observation) -> Action:
         cfg = self.config
         t = obs.time_s
-        self._time_s = t
         if self._released:
             return Action(reference_m=self._target.copy(), release=True)
         if self._model_clock.due(t):
+            self._state_changed(t)
             contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
             if cfg.clear_window_on_contact and contact and not self._model_contact:
                 self.model.reset()
             self._model_contact = contact
             self.model.add(obs.desired_velocity_mps[2], obs.force_n[2])
         if self._firmness_clock.due(t):
+            self._state_changed(t)
             m0, m1, s00, s01, s11 = self.model.mean_cov_floats()
             self._firmness = is_firm_grasp(
                 (m0, m1),
@@ -190,6 +192,7 @@ class ActiveSensing(Policy):
                 self._released = True
                 return Action(reference_m=self._target.copy(), release=True)
         if self._planner_clock.due(t):
+            self._state_changed(t)
             self._in_contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
             if self._in_contact:
                 self._plan = self.planner.plan(
@@ -204,8 +207,18 @@ class ActiveSensing(Policy):
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
 
+    def _state_changed(self, t: float) -> None:
+        """A component ran (or a subclass changed the state): the diagnostics are rebuilt."""
+        self._time_s = t
+        self._diagnostics = None
+
     def diagnostics(self) -> ActiveSensingDiagnostics:
-        return ActiveSensingDiagnostics(
-            time_s=self._time_s, in_contact=self._in_contact, released=self._released,
-            reference_target_m=np.array(self._target), model_mean=self.model.mean, model_cov=self.model.cov,
-            confidence=self.config.confidence, window_len=len(self.model), firmness=self._firmness, plan=self._plan)
+        # Rebuilt only after a component ran (200 Hz at most), not every 1 kHz step: a
+        # recorder asks every step. ``time_s`` is the time of that last update.
+        if self._diagnostics is None:
+            self._diagnostics = ActiveSensingDiagnostics(
+                time_s=self._time_s, in_contact=self._in_contact, released=self._released,
+                reference_target_m=np.array(self._target), model_mean=self.model.mean, model_cov=self.model.cov,
+                confidence=self.config.confidence, window_len=len(self.model), firmness=self._firmness,
+                plan=self._plan)
+        return self._diagnostics
