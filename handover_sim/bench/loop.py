@@ -52,44 +52,37 @@ class LoopCost:
 
 
 class _PhysicsTimer:
-    """A trial recorder that times the loop between its calls and, every `chunk` steps,
-    bare `mj_step` from a copy of the trial's state."""
+    """A step clock for `Trial.run(tick=…)`: times the loop between its calls and, every
+    `chunk` steps, bare `mj_step` from a copy of the trial's state."""
 
-    def __init__(self, cost: LoopCost, chunk: int = CHUNK) -> None:
+    def __init__(self, cost: LoopCost, model: mujoco.MjModel, data: mujoco.MjData, chunk: int = CHUNK) -> None:
         self.cost, self.chunk = cost, chunk
-        self._scratch: mujoco.MjData | None = None
-        self._left = 0.0
+        self.model, self.data = model, data
+        cost.dt = float(model.opt.timestep)
+        self._scratch = mujoco.MjData(model)
+        self._left: float | None = None
 
-    def start(self, trial) -> None:
-        self.cost.dt = float(trial.model.opt.timestep)
-        self._scratch = mujoco.MjData(trial.model)
-        self._left = _clock()
-
-    def step(self, trial) -> None:
+    def tick(self) -> None:
         now = _clock()
         cost = self.cost
-        cost.loop_s += now - self._left
-        cost.loop_steps += 1
-        if cost.loop_steps % self.chunk == 0:
-            model, scratch = trial.model, self._scratch
-            mujoco.mj_copyData(scratch, model, trial.data)
-            start = _clock()
-            for _ in range(self.chunk):
-                mujoco.mj_step(model, scratch)
-            cost.bare_s += _clock() - start
-            cost.bare_steps += self.chunk
+        if self._left is not None:  # the first call only starts the clock
+            cost.loop_s += now - self._left
+            cost.loop_steps += 1
+            if cost.loop_steps % self.chunk == 0:
+                model, scratch = self.model, self._scratch
+                mujoco.mj_copyData(scratch, model, self.data)
+                start = _clock()
+                for _ in range(self.chunk):
+                    mujoco.mj_step(model, scratch)
+                cost.bare_s += _clock() - start
+                cost.bare_steps += self.chunk
         self._left = _clock()
-
-    def event(self, trial, name: str) -> None:
-        pass
-
-    def finish(self, trial, result) -> None:
-        pass
 
 
 def trial_specs(experiment: str = EXPERIMENT, participant: str = PARTICIPANT, objects=OBJECTS):
     """The protocol's own specs of `participant` × `objects` × every method."""
-    from handover_sim.experiment.protocol import load_experiment, plan
+    from handover_sim.experiment.plan import plan
+    from handover_sim.experiment.protocol import load_experiment
 
     specs = [s for s in plan(load_experiment(experiment)) if s.participant == participant and s.object in objects]
     specs.sort(key=lambda s: (objects.index(s.object), s.method))
@@ -101,10 +94,12 @@ def trial_specs(experiment: str = EXPERIMENT, participant: str = PARTICIPANT, ob
 
 def measure(spec, chunk: int = CHUNK):
     """Run one trial with the timer; (cost, result)."""
+    from handover_sim.experiment.plan import resolve_job
     from handover_sim.trial.loop import Trial
 
     cost = LoopCost(spec.trial_id)
-    result = Trial(spec).run(_PhysicsTimer(cost, chunk))
+    trial = Trial(resolve_job(spec))
+    result = trial.run(tick=_PhysicsTimer(cost, trial.model, trial.data, chunk).tick)
     return cost, result
 
 

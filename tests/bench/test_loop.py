@@ -7,6 +7,7 @@ import math
 from dataclasses import replace
 
 from handover_sim.bench import loop
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.trial.loop import Trial
 
 
@@ -25,7 +26,7 @@ def test_trials_are_the_three_methods_on_a_light_a_medium_and_a_heavy_object():
 
 def test_timer_counts_every_loop_step_and_a_bare_chunk_per_100_steps_without_moving_the_trial():
     spec = _short(loop.trial_specs()[0])
-    plain = Trial(spec).run()
+    plain = Trial(resolve_job(spec)).run()
     cost, timed = loop.measure(spec)
     # The hook only copies the state out: the trial is the one run without it.
     assert timed.to_row().keys() == plain.to_row().keys()
@@ -35,7 +36,7 @@ def test_timer_counts_every_loop_step_and_a_bare_chunk_per_100_steps_without_mov
         other = timed.to_row()[key]
         assert value == other or (isinstance(value, float) and math.isnan(value) and math.isnan(other)), key
     steps = round(timed.sim_time_s / cost.dt)
-    assert cost.loop_steps == steps
-    assert cost.bare_steps == loop.CHUNK * (steps // loop.CHUNK) > 0
+    assert cost.loop_steps == steps - 1  # the first step's tick starts the clock
+    assert cost.bare_steps == loop.CHUNK * ((steps - 1) // loop.CHUNK) > 0
     loop_s, bare_s = cost.per_sim_second()
     assert loop_s > 0 and bare_s > 0

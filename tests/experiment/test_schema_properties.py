@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.protocol import load_experiment, plan, resolve_names
+from handover_sim.experiment.plan import plan
+from handover_sim.experiment.protocol import load_experiment, resolve_names
 from tests.objects.toml_text import dumps
 
 BASE = tomllib.loads("""

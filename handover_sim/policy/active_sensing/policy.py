@@ -14,11 +14,11 @@ from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.policy.active_sensing.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.active_sensing.planner import PlanResult, ProbePlanner
-from handover_sim.policy.interface import Policy, RateClock, contact_detected
+from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, contact_detected, series
 from handover_sim.config import check
 from handover_sim.policy.reach import vision_target
 
-__all__ = ["ActiveSensing", "ActiveSensingConfig"]
+__all__ = ["ActiveSensing", "ActiveSensingConfig", "ActiveSensingDiagnostics"]
 
 _STEP_RATE_HZ = 1.0 / CONTROL_DT_S
 
@@ -91,6 +91,26 @@ class ActiveSensingConfig:
         check(self.regularization_per_m >= 0, "regularization_per_m", f"must be ≥ 0, got {self.regularization_per_m}")
 
 
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ActiveSensingDiagnostics(PolicyDiagnostics):
+    """ActiveSensing's state: the contact model's posterior, the last firmness check and
+    the last plan. Recorders draw the weight means with their c-confidence band and every
+    firmness check from these (`handover_sim.viz.recorder`)."""
+
+    #: Posterior mean m of the weights [upward, downward] (N·s/m).
+    model_mean: np.ndarray = field(default_factory=lambda: np.zeros(2), metadata=series(record=False))
+    #: Posterior covariance S ((N·s/m)², 2×2).
+    model_cov: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)), metadata=series(record=False))
+    #: The confidence level c of the firmness check (for the band).
+    confidence: float = field(default=math.nan, metadata=series(record=False))
+    #: Pairs in the contact model's window.
+    window_len: int = 0
+    #: The latest firm-grasp check (None before the first).
+    firmness: FirmnessResult | None = None
+    #: The latest probing plan (None before the first contact).
+    plan: PlanResult | None = None
+
+
 class ActiveSensing(Policy):
     """Per 1 kHz step, in this order: contact model (200 Hz) ← (u_z, f_z); firm-grasp check
     (50 Hz) → release; planner (10 Hz) → r_d* while in contact, r_d = p otherwise."""
@@ -126,6 +146,7 @@ class ActiveSensing(Policy):
         self._firmness: FirmnessResult | None = None
         self._plan: PlanResult | None = None
         self._time_s = math.nan
+        self._diagnostics: ActiveSensingDiagnostics | None = None
 
     def reset(self, load_n: float, obs: Observation) -> None:
         self.model.reset()
@@ -138,21 +159,22 @@ class ActiveSensing(Policy):
         self._model_contact = False
         self._firmness = None
         self._plan = None
-        self._time_s = obs.time_s
+        self._state_changed(obs.time_s)
 
     def step(self, obs: Observation) -> Action:
         cfg = self.config
         t = obs.time_s
-        self._time_s = t
         if self._released:
             return Action(reference_m=self._target.copy(), release=True)
         if self._model_clock.due(t):
+            self._state_changed(t)
             contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
             if cfg.clear_window_on_contact and contact and not self._model_contact:
                 self.model.reset()
             self._model_contact = contact
             self.model.add(obs.desired_velocity_mps[2], obs.force_n[2])
         if self._firmness_clock.due(t):
+            self._state_changed(t)
             m0, m1, s00, s01, s11 = self.model.mean_cov_floats()
             self._firmness = is_firm_grasp(
                 (m0, m1),
@@ -168,6 +190,7 @@ class ActiveSensing(Policy):
                 self._released = True
                 return Action(reference_m=self._target.copy(), release=True)
         if self._planner_clock.due(t):
+            self._state_changed(t)
             self._in_contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
             if self._in_contact:
                 self._plan = self.planner.plan(
@@ -182,15 +205,18 @@ class ActiveSensing(Policy):
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
 
-    def diagnostics(self) -> dict[str, Any]:
-        return {
-            "time_s": self._time_s,
-            "in_contact": self._in_contact,
-            "released": self._released,
-            "model_mean": self.model.mean,
-            "model_cov": self.model.cov,
-            "window_len": len(self.model),
-            "firmness": self._firmness,
-            "plan": self._plan,
-            "reference_target_m": np.array(self._target),
-        }
+    def _state_changed(self, t: float) -> None:
+        """A component ran (or a subclass changed the state): the diagnostics are rebuilt."""
+        self._time_s = t
+        self._diagnostics = None
+
+    def diagnostics(self) -> ActiveSensingDiagnostics:
+        # Rebuilt only after a component ran (200 Hz at most), not every 1 kHz step: a
+        # recorder asks every step. ``time_s`` is the time of that last update.
+        if self._diagnostics is None:
+            self._diagnostics = ActiveSensingDiagnostics(
+                time_s=self._time_s, in_contact=self._in_contact, released=self._released,
+                reference_target_m=np.array(self._target), model_mean=self.model.mean, model_cov=self.model.cov,
+                confidence=self.config.confidence, window_len=len(self.model), firmness=self._firmness,
+                plan=self._plan)
+        return self._diagnostics
