@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
+import sys
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -11,8 +13,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "protocol",
         help="run an experiment's trials into a run folder, then print the report",
         description="Run every trial of EXPERIMENT (a name in experiments/ or a TOML path) with a process "
-                    "pool and a progress bar. Each finished trial is appended atomically to "
-                    "OUT/trials.parquet, so an interrupted run continues with --resume.",
+                    "pool and a progress bar. Finished trials are appended atomically to "
+                    "OUT/trials/ (a Parquet dataset), so an interrupted run (Ctrl-C keeps every finished "
+                    "trial) continues with --resume.",
     )
     parser.add_argument("experiment", nargs="?", default="paper",
                         help="experiment name (paper, pilot, smoke) or path (default: paper)")
@@ -23,6 +26,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--record", choices=("failed", "all", "none"), default="failed",
                         help="write rerun recordings of failed trials (default), all trials, or none")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="run only the first N trials of the plan")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: this process (1 worker) or a process pool (default); ray: Ray tasks on a local "
+                             "Ray instance with --workers CPUs, or on the cluster at --address "
+                             "(pip install -e '.[cluster]')")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
     parser.set_defaults(func=_run)
 
@@ -31,8 +40,14 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
 
-    table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
-                         limit=args.limit)
+    try:
+        table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume,
+                             record=args.record, limit=args.limit, executor=args.executor, address=args.address)
+    except KeyboardInterrupt:
+        again = shlex.join(["handover-sim", "protocol", args.experiment, "--out", args.out, "--resume"])
+        print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
+              f"continue with: {again}", file=sys.stderr)
+        return 130
     if not len(table):
         print(f"no trials run into {args.out}")
         return 0

@@ -1,74 +1,26 @@
 """Running a protocol: plan → executor → run folder, resumable, with a progress bar.
 
-The executor is one small interface (`Executor.map_unordered`), so a cluster engine
-(e.g. Ray's `ray.util.multiprocessing.Pool`) can replace the local process pool
-without touching the rest.
+The executor is one small interface (`Executor.map_unordered`, experiment/executors.py):
+in this process, a local process pool, or Ray.
 """
 
 from __future__ import annotations
 
 import logging
 import sys
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, Literal, Protocol, TypeVar
+from typing import Any, Literal
 
 import pandas as pd
 from tqdm import tqdm
 
-from handover_sim.errors import ConfigError
 from handover_sim.experiment.protocol import TrialSpec, load_experiment, plan, resolve_names
+from handover_sim.experiment.executors import Executor, make_executor
 from handover_sim.experiment.store import RunFolder
 
 log = logging.getLogger(__name__)
 
-T = TypeVar("T")
-R = TypeVar("R")
 RecordMode = Literal["failed", "all", "none"]
-
-
-class Executor(Protocol):
-    """Runs `fn` on every item and yields results as they finish (any order)."""
-
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]: ...
-
-
-class SerialExecutor:
-    """In this process, one after another (debugging, `--workers 1`)."""
-
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
-        for item in items:
-            yield fn(item)
-
-
-class ProcessExecutor:
-    """A local process pool with at most `workers` trials in flight."""
-
-    def __init__(self, workers: int) -> None:
-        if workers < 1:
-            raise ConfigError(f"--workers must be ≥ 1, got {workers}", field="workers")
-        self.workers = workers
-
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
-        pending: set[Future] = set()
-        queue = list(items)
-        with ProcessPoolExecutor(max_workers=self.workers) as pool:
-            try:
-                while queue or pending:
-                    while queue and len(pending) < 2 * self.workers:
-                        pending.add(pool.submit(fn, queue.pop(0)))
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        yield future.result()
-            except BaseException:
-                for future in pending:
-                    future.cancel()
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-
-
-def make_executor(workers: int) -> Executor:
-    return SerialExecutor() if workers == 1 else ProcessExecutor(workers)
 
 
 def _run_one(job: tuple[TrialSpec, str | None, RecordMode]) -> dict[str, Any]:
@@ -81,7 +33,7 @@ def _run_one(job: tuple[TrialSpec, str | None, RecordMode]) -> dict[str, Any]:
 def run_protocol(
     experiment: str | Path, out: str | Path, *, workers: int = 2, resume: bool = False,
     record: RecordMode = "failed", progress: bool = True, limit: int | None = None,
-    executor: Executor | None = None,
+    executor: Executor | str = "local", address: str | None = None,
 ) -> pd.DataFrame:
     """Run (or resume) an experiment into a run folder; returns the results table.
 
@@ -91,21 +43,16 @@ def run_protocol(
     config = load_experiment(experiment)
     names = resolve_names(config)
     specs = plan(config, names)
-    if limit is not None:
-        specs = specs[:limit]
+    if isinstance(executor, str):
+        executor = make_executor(executor, workers, address)
     folder = RunFolder(out)
-    folder.prepare(resume=resume)
     resolved = config.to_dict() | {"resolved_participants": list(names.participants),
                                    "resolved_objects": list(names.objects), "trials": len(specs)}
-    previous = folder.read_experiment()
-    if resume and previous is not None and previous != _jsonable(resolved):
-        raise ConfigError("the experiment differs from the one this folder was started with; "
-                          "resume with the same experiment file or choose another --out", file=folder.directory)
-    folder.write_metadata(resolved, sys.argv)
-    done = folder.done_ids()
+    done = folder.begin(resolved, specs, resume=resume, command=sys.argv)
+    if limit is not None:
+        specs = specs[:limit]
     todo = [s for s in specs if s.trial_id not in done]
     recordings = None if record == "none" else str(folder.recordings)
-    executor = executor or make_executor(workers)
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial", desc=config.name,
                disable=not progress, dynamic_ncols=True)
     try:
@@ -115,6 +62,7 @@ def run_protocol(
             bar.update()
     finally:
         bar.close()
+        folder.close()
     return folder.load()
 
 
@@ -139,10 +87,4 @@ def bench(args: Any) -> int:
     return 0
 
 
-def _jsonable(data: Any) -> Any:
-    import json
-
-    return json.loads(json.dumps(data, default=str))
-
-
-__all__ = ["Executor", "ProcessExecutor", "SerialExecutor", "make_executor", "run_protocol"]
+__all__ = ["run_protocol"]
