@@ -15,6 +15,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import json
+import math
 import os
 import platform
 import re
@@ -340,7 +341,7 @@ class RunFolder:
             wait = self._last_flush + self.flush_seconds - time.monotonic()
             if len(self._buffer) >= self.flush_rows or wait <= 0:
                 self._flush_locked()
-            elif self._timer is None:
+            elif self._timer is None and math.isfinite(wait):
                 self._timer = threading.Timer(wait, self._timed_flush)
                 self._timer.daemon = True
                 self._timer.start()

@@ -12,6 +12,7 @@ import rerun as rr
 
 from handover_sim.cli import main
 from handover_sim.commands import view
+from handover_sim.experiment.store import RunFolder
 from handover_sim.viz.recording import APPLICATION_ID, recording_filename
 
 #: Two short trials of a pilot participant who grasps firmly and never pulls up, on the
@@ -53,7 +54,7 @@ def no_display(monkeypatch):
 
 
 def test_record_failed_writes_one_recording_per_failed_trial(run_dir):
-    table = pd.read_parquet(run_dir / "trials.parquet")
+    table = RunFolder(run_dir).load()
     failed = table[table["outcome"] != "success"]
     assert len(table) == 2 and set(table["outcome"]) >= {"success"} and len(failed) == 1
     files = sorted(p.name for p in (run_dir / "recordings").iterdir())
@@ -63,7 +64,7 @@ def test_record_failed_writes_one_recording_per_failed_trial(run_dir):
 def test_list_shows_outcomes(run_dir, capsys):
     assert main(["view", str(run_dir), "--list"]) == 0
     out = capsys.readouterr().out
-    table = pd.read_parquet(run_dir / "trials.parquet")
+    table = RunFolder(run_dir).load()
     for row in table[table["outcome"] != "success"].itertuples():
         line = next(line for line in out.splitlines() if line.startswith(row.trial_id))
         assert row.outcome in line and recording_filename(row.trial_id) in line
@@ -78,7 +79,7 @@ def test_without_display_prints_the_files(run_dir, capsys, no_display):
 
 def test_trial_by_id_or_file_name(run_dir, capsys):
     name = next((run_dir / "recordings").glob("*.rrd"))
-    table = pd.read_parquet(run_dir / "trials.parquet")
+    table = RunFolder(run_dir).load()
     trial_id = next(t for t in table["trial_id"] if recording_filename(t) == name.name)
     for wanted in (trial_id, name.stem, name.name):
         assert main(["view", str(run_dir), "--trial", wanted, "--print"]) == 0
