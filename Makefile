@@ -1,6 +1,6 @@
 # Two-command setup (see README):
 #   make protocol   create .venv, install, run the paper protocol (360 trials) and print its report
-#   make test       create .venv, install with test extras, run the default tests
+#   make test       create .venv, install with the test and cluster (Ray) extras, run the default tests
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -e '.[test,cluster]'
 	touch $(STAMP)
 
 protocol: $(STAMP)
@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(BIN)/handover-sim robot --bench
 	$(BIN)/handover-sim bench policies
 	$(BIN)/handover-sim bench protocol
+	$(BIN)/handover-sim bench store
 
 clean:
 	rm -rf $(VENV) .pytest_cache

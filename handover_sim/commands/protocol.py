@@ -6,6 +6,7 @@ import argparse
 import os
 import shlex
 import sys
+from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,6 +37,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=_run)
 
 
+def _exit_now_if_cli(code: int) -> None:
+    """In the `handover-sim` process itself, end at once: the trials are stored, the
+    workers gone, and tearing down the imported libraries (rerun, numba, pyarrow) takes
+    1–2 s on a busy machine, which a user who pressed Ctrl-C should not wait for."""
+    if Path(sys.argv[0]).stem in ("handover-sim", "cli"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
@@ -47,6 +58,7 @@ def _run(args: argparse.Namespace) -> int:
         again = shlex.join(["handover-sim", "protocol", args.experiment, "--out", args.out, "--resume"])
         print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
               f"continue with: {again}", file=sys.stderr)
+        _exit_now_if_cli(130)
         return 130
     if not len(table):
         print(f"no trials run into {args.out}")

@@ -1,0 +1,86 @@
+"""Executors: the same results whichever engine, errors propagate, Ray on a local
+2-CPU instance (cheap functions and two real trials through run_protocol)."""
+
+import os
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from handover_sim.errors import ConfigError
+from handover_sim.experiment.executors import ProcessExecutor, RayExecutor, SerialExecutor, make_executor
+from handover_sim.experiment.runner import run_protocol
+from handover_sim.trial.loop import NONDETERMINISTIC_COLUMNS
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _pid_after(delay: float) -> int:
+    time.sleep(delay)
+    return os.getpid()
+
+
+def _fail_on_three(x: int) -> int:
+    if x == 3:
+        raise RuntimeError("three")
+    return x
+
+
+def test_make_executor_kinds_and_bad_values():
+    assert isinstance(make_executor("local", 1), SerialExecutor)
+    assert isinstance(make_executor("local", 2), ProcessExecutor)
+    with pytest.raises(ConfigError, match="allowed: local, ray"):
+        make_executor("dask", 2)
+    with pytest.raises(ConfigError, match="workers"):
+        make_executor("local", 0)
+    with pytest.raises(ConfigError, match="--address is for --executor ray"):
+        make_executor("local", 2, address="auto")
+
+
+@pytest.mark.parametrize("executor", [SerialExecutor(), ProcessExecutor(2)], ids=["serial", "process"])
+def test_local_executors_yield_every_result_and_raise_errors(executor):
+    assert sorted(executor.map_unordered(_square, range(7))) == [x * x for x in range(7)]
+    with pytest.raises(RuntimeError, match="three"):
+        list(executor.map_unordered(_fail_on_three, range(6)))
+
+
+def test_process_pool_runs_in_parallel_in_other_processes():
+    start = time.monotonic()
+    pids = list(ProcessExecutor(2).map_unordered(_pid_after, [0.5] * 4))
+    assert os.getpid() not in pids and len(set(pids)) == 2
+    assert time.monotonic() - start < 1.8  # two at a time, not one after another
+
+
+ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[cluster]')")
+
+
+def _comparable(table: pd.DataFrame) -> pd.DataFrame:
+    return table.drop(columns=list(NONDETERMINISTIC_COLUMNS)).reset_index(drop=True)
+
+
+def test_ray_executor_functions_and_real_trials_match_serial(tmp_path):
+    """One local 2-CPU Ray instance started by the executor and shut down after it;
+    then two real smoke trials through run_protocol, compared to the serial rows."""
+    # This test module is not importable on Ray's workers: send its functions by value.
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    assert not ray.is_initialized()
+    executor = RayExecutor(2)
+    assert sorted(executor.map_unordered(_square, range(6))) == [x * x for x in range(6)]
+    assert not ray.is_initialized(), "the executor shuts down the instance it started"
+    serial = run_protocol("smoke", tmp_path / "serial", workers=1, record="none", progress=False, limit=2)
+    ray.init(num_cpus=2, include_dashboard=False)
+    try:
+        with pytest.raises(RuntimeError, match="three"):
+            list(RayExecutor(2).map_unordered(_fail_on_three, range(5)))
+        pids = set(RayExecutor(2).map_unordered(_pid_after, [0.2] * 4))
+        assert os.getpid() not in pids
+        on_ray = run_protocol("smoke", tmp_path / "ray", workers=2, record="none", progress=False, limit=2,
+                              executor="ray")
+        assert ray.is_initialized(), "an instance the executor did not start is left running"
+    finally:
+        ray.shutdown()
+    assert len(serial) == 2
+    pd.testing.assert_frame_equal(_comparable(on_ray), _comparable(serial))
