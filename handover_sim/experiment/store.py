@@ -183,6 +183,7 @@ class RunFolder:
         self._error: BaseException | None = None
         self._schema: pa.Schema | None = None
         self._next_part: int | None = None
+        self._first_part: Path | None = None
 
     # ---- layout -----------------------------------------------------------------
     @property
@@ -372,28 +373,30 @@ class RunFolder:
             return
         batch = pa.Table.from_pandas(pd.DataFrame(self._buffer), preserve_index=False).replace_schema_metadata(None)
         self.trials_dir.mkdir(parents=True, exist_ok=True)
-        files = [p for p in self.part_files() if p.parent == self.trials_dir]
-        if self._next_part is None:
+        if self._next_part is None:  # once per store: later flushes never list the folder
+            files = [p for p in self.part_files() if p.parent == self.trials_dir]
             numbers = [int(m[1]) for p in files if (m := _PART_RE.fullmatch(p.name))]
             self._next_part = max(numbers, default=-1) + 1
-        if self._schema is None and files:
-            first = _open_part(files[0])
-            self._schema = first.schema_arrow.remove_metadata()
-            first.close()
+            self._first_part = files[0] if files else None
+            if files:
+                first = _open_part(files[0])
+                self._schema = first.schema_arrow.remove_metadata()
+                first.close()
         schema = batch.schema if self._schema is None else self._unify(self._schema, batch.schema)
         meta = {FINGERPRINT_KEY: self.fingerprint.encode()} if self.fingerprint else None
         with _IO_LOCK:
             if self._schema is not None and schema != self._schema:
                 # Readers of the dataset take the first part's schema: widen it (e.g. a
                 # column null so far is now bool), keeping its own fingerprint.
-                first = _read_part(files[0])
+                first = _read_part(self._first_part)
                 widened = _conform(first.replace_schema_metadata(None), schema).replace_schema_metadata(
                     first.schema.metadata)
-                atomic_write(files[0], lambda handle: pq.write_table(widened, handle))
+                atomic_write(self._first_part, lambda handle: pq.write_table(widened, handle))
             table = _conform(batch, schema).replace_schema_metadata(meta)
             path = self.trials_dir / PART_NAME.format(self._next_part)
             atomic_write(path, lambda handle: pq.write_table(table, handle))
         self._schema = schema
+        self._first_part = self._first_part or path
         self._next_part += 1
         self._buffer.clear()
         self._error = None

@@ -209,3 +209,19 @@ def test_limit_then_resume_completes_the_run(tmp_path):
     assert len(first) == 1
     full = run_protocol(tiny, out, workers=1, record="none", progress=False, resume=True)
     assert len(full) == 6 and full["trial_id"].is_unique and list(full["plan_index"]) == list(range(6))
+
+
+def test_report_and_resume_on_a_torn_part_name_the_file(tmp_path, capsys):
+    from handover_sim.cli import main
+
+    tiny = tmp_path / "tiny.toml"
+    tiny.write_text(textwrap.dedent(TINY))
+    out = tmp_path / "run"
+    folder = _fake_rows(tiny, out, limit=2)
+    bad = folder.part_files()[0]
+    bad.write_bytes(bad.read_bytes()[: len(bad.read_bytes()) // 2])
+    assert main(["report", str(out)]) == 2
+    assert main(["protocol", str(tiny), "--out", str(out), "--workers", "1", "--resume", "--record", "none"]) == 2
+    err = capsys.readouterr().err
+    assert err.count(f"{bad}: is not a readable part of the trial table") == 2 and "Traceback" not in err
+    assert "remove this file" in err and "ArrowInvalid" not in err
