@@ -185,7 +185,6 @@ class RunFolder:
         self._next_part: int | None = None
         self._first_part: Path | None = None
 
-    # ---- layout -----------------------------------------------------------------
     @property
     def trials_dir(self) -> Path:
         return self.directory / TRIALS_DIR
@@ -214,10 +213,6 @@ class RunFolder:
                             else (1, 0, p.name))
         return files
 
-    def has_trials(self) -> bool:
-        return bool(self.part_files()) or bool(self._buffer)
-
-    # ---- preparing and resuming ---------------------------------------------------
     def prepare(self, *, resume: bool) -> None:
         """Create the folder (or check it can be resumed); fail before any trial runs."""
         d = self.directory
@@ -292,7 +287,6 @@ class RunFolder:
         except (OSError, ValueError) as err:
             raise ConfigError(f"cannot be read ({err}); remove it to resume from the stored trials", file=path) from None
 
-    # ---- reading ------------------------------------------------------------------
     def load(self) -> pd.DataFrame:
         """The whole table (buffered rows included), sorted by plan index."""
         self.flush()
@@ -322,7 +316,6 @@ class RunFolder:
             self._ids = ids
         return self._ids
 
-    # ---- appending ----------------------------------------------------------------
     def append(self, rows: Iterable[dict[str, Any]]) -> None:
         """Add finished trials. Refuses a trial id already stored (or buffered). The rows
         are on disk at once if the previous part is older than `flush_seconds`, else
