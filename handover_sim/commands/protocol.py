@@ -55,7 +55,11 @@ def _run(args: argparse.Namespace) -> int:
         table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume,
                              record=args.record, limit=args.limit, executor=args.executor, address=args.address)
     except KeyboardInterrupt:
-        again = shlex.join(["handover-sim", "protocol", args.experiment, "--out", args.out, "--resume"])
+        again = ["handover-sim", "protocol", args.experiment, "--out", args.out, "--workers", str(args.workers),
+                 "--record", args.record, *(["--limit", str(args.limit)] if args.limit is not None else []),
+                 *(["--executor", "ray"] if args.executor == "ray" else []),
+                 *(["--address", args.address] if args.address else []), "--resume"]
+        again = shlex.join(again)
         print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
               f"continue with: {again}", file=sys.stderr)
         _exit_now_if_cli(130)
