@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
+import sys
+from pathlib import Path
 
 from handover_sim.config import cli_int, cli_text
 
@@ -13,8 +16,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "protocol",
         help="run an experiment's trials into a run folder, then print the report",
         description="Run every trial of EXPERIMENT (a name in experiments/ or a TOML path) with a process "
-                    "pool and a progress bar. Each finished trial is appended atomically to "
-                    "OUT/trials.parquet, so an interrupted run continues with --resume.",
+                    "pool and a progress bar. Finished trials are appended atomically to "
+                    "OUT/trials/ (a Parquet dataset), so an interrupted run (Ctrl-C keeps every finished "
+                    "trial) continues with --resume.",
     )
     parser.add_argument("experiment", nargs="?", default="paper",
                         help="experiment name (paper, pilot, smoke) or path (default: paper)")
@@ -25,16 +29,43 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--record", choices=("failed", "all", "none"), default="failed",
                         help="write rerun recordings of failed trials (default), all trials, or none")
     parser.add_argument("--limit", type=cli_int(1), default=None, metavar="N", help="run only the first N trials of the plan")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: this process (1 worker) or a process pool (default); ray: Ray tasks on a local "
+                             "Ray instance with --workers CPUs, or on the cluster at --address "
+                             "(pip install -e '.[cluster]')")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
     parser.set_defaults(func=_run)
+
+
+def _exit_now_if_cli(code: int) -> None:
+    """In the `handover-sim` process itself, end at once: the trials are stored, the
+    workers gone, and tearing down the imported libraries (rerun, numba, pyarrow) takes
+    1–2 s on a busy machine, which a user who pressed Ctrl-C should not wait for."""
+    if Path(sys.argv[0]).stem in ("handover-sim", "cli"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
 
 
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
 
-    table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
-                         limit=args.limit)
+    try:
+        table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume,
+                             record=args.record, limit=args.limit, executor=args.executor, address=args.address)
+    except KeyboardInterrupt:
+        again = ["handover-sim", "protocol", args.experiment, "--out", args.out, "--workers", str(args.workers),
+                 "--record", args.record, *(["--limit", str(args.limit)] if args.limit is not None else []),
+                 *(["--executor", "ray"] if args.executor == "ray" else []),
+                 *(["--address", args.address] if args.address else []), "--resume"]
+        again = shlex.join(again)
+        print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
+              f"continue with: {again}", file=sys.stderr)
+        _exit_now_if_cli(130)
+        return 130
     if not len(table):
         print(f"no trials run into {args.out}")
         return 0

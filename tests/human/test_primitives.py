@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from handover_sim.errors import ConfigError
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.human import primitives
 from handover_sim.human.behaviours import load_behaviours
@@ -39,22 +40,22 @@ def knock():
 
 
 class _Watch:
-    """Recorder: the palm's contact force while the knock presses, and applied forces."""
+    """Recorder of step frames: the palm's contact force while the knock presses; and
+    (reading the trial's MuJoCo data directly, a test's privilege) any applied force."""
 
-    def __init__(self) -> None:
+    def __init__(self, data) -> None:
+        self.data = data
         self.press_palm_n: list[float] = []
         self.applied = False
 
-    def start(self, trial) -> None: ...
+    def start(self, info, frame) -> None: ...
 
-    def event(self, trial, name) -> None: ...
+    def finish(self, info, result) -> None: ...
 
-    def finish(self, trial, result) -> None: ...
-
-    def step(self, trial) -> None:
-        self.applied |= bool(trial.data.xfrc_applied.any() or trial.data.qfrc_applied.any())
-        if trial.agent.phase_name == "knock.press" and trial.sense is not None:
-            self.press_palm_n.append(float(trial.sense.palm_n))
+    def step(self, frame) -> None:
+        self.applied |= bool(self.data.xfrc_applied.any() or self.data.qfrc_applied.any())
+        if frame.truth.phase == "knock.press" and frame.truth.sense is not None:
+            self.press_palm_n.append(float(frame.truth.sense.palm_n))
 
 
 def test_a_registered_primitive_runs_in_a_trial(knock):
@@ -67,8 +68,9 @@ def test_a_registered_primitive_runs_in_a_trial(knock):
     spec = TrialSpec(trial_id="X03/potted_meat_can/knock", experiment="tests", participant="X03",
                      population="pilot", object="potted_meat_can", method="weight_thr", session_order=0,
                      plan_index=0, seed=4, behaviour="knock", settings=TrialSettings(max_duration_s=6.0))
-    watch = _Watch()
-    result = Trial(spec).run(watch)
+    trial = Trial(resolve_job(spec))
+    watch = _Watch(trial.data)
+    result = trial.run(watch)
 
     assert result.outcome != "sim_error", result.reason
     assert result.behaviours[:2] == ["reach", "knock"], result.behaviours
