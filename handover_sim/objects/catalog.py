@@ -23,6 +23,7 @@ from handover_sim.errors import ConfigError
 
 if TYPE_CHECKING:
     from handover_sim.objects.geometry import MassProperties
+    from handover_sim.objects.mesh import MeshAsset
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -117,6 +118,9 @@ class PartSpec:
     vertices_m: tuple[Vec3, ...] | None = None
     #: Catalogue entry the part came from (the wall boxes of a tube share its name).
     group: str = ""
+    #: Mesh-file part: the mesh this convex piece was cut from (visual geometry and mass
+    #: properties come from it, see ``objects/mesh.py``); None for every other part.
+    source: MeshAsset | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         if self.type not in PART_TYPES:
@@ -462,6 +466,7 @@ _PART_KEYS = {
     "name": True, "type": True, "mass_fraction": True, "pos_m": False, "quat": False, "axis": False,
     "size_m": False, "radius_m": False, "length_m": False, "radii_m": False, "vertices_m": False,
     "from_m": False, "to_m": False, "wall_m": False, "bottom_m": False,
+    **{key: False for key in ("file", "scale", "collision", "com_m", "inertia_kg_m2")},  # mesh file
 }  # fmt: skip
 
 
@@ -587,7 +592,7 @@ def _build_object(entry: Any, defaults: dict[str, Any], file: Path) -> ObjectSpe
     for index, part_raw in enumerate(part_entries):
         label = part_raw.get("name") if isinstance(part_raw, dict) and isinstance(part_raw.get("name"), str) else str(index)
         try:
-            parts.extend(_build_parts(part_raw, segments))
+            parts.extend(_build_parts(part_raw, segments, file.parent))
         except ConfigError as err:
             raise _relocate(err, file=None, entry=None, field_prefix=f"part[{label}]") from None
 
@@ -610,7 +615,7 @@ def _build_object(entry: Any, defaults: dict[str, Any], file: Path) -> ObjectSpe
     )
 
 
-def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
+def _build_parts(raw: Any, tube_segments: int, base_dir: Path) -> list[PartSpec]:
     """One catalogue part → PartSpecs (a tube → wall boxes and a bottom disc)."""
     _check_keys(raw, _PART_KEYS)
     name = _string(raw, "name")
@@ -646,6 +651,11 @@ def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
         allow("radii_m", "pos_m", "quat")
         need("radii_m", "pos_m")
         return [PartSpec(type="ellipsoid", radii_m=_vector(raw, "radii_m", 3), **common)]
+    if kind == "mesh" and "file" in raw:  # a mesh file: convex pieces cut from it (objects/mesh.py)
+        from handover_sim.objects.mesh import asset_from_table  # trimesh is loaded only when needed
+
+        allow("file", "scale", "collision", "com_m", "inertia_kg_m2", "pos_m", "quat")
+        return mesh_asset_parts(asset_from_table(raw, base_dir), **common)
     if kind == "mesh":
         allow("vertices_m", "pos_m", "quat")
         need("vertices_m")
@@ -686,6 +696,30 @@ def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
     if tube_segments < 8 or tube_segments % 4:
         raise _fail(f"must be a multiple of 4, ≥ 8 (faces on ±x and ±y), got {tube_segments}", field="tube_segments")
     return _tube_parts(name, fraction, np.array(pos), quat, radius, wall, length, bottom, tube_segments)
+
+
+def mesh_asset_parts(
+    asset: MeshAsset, *, name: str, mass_fraction: float, pos_m: Vec3, quat: Quat = _IDENTITY,
+    group: str = "", groups: tuple[str, ...] | None = None,
+) -> list[PartSpec]:
+    """One convex part per collision piece of ``asset`` (``<name>`` alone, else ``<name>_00`` …),
+    placed by ``pos_m`` / ``quat``, the mass fraction split by piece volume. Every piece is
+    in group ``group`` (default ``name``) unless ``groups`` gives one per piece."""
+    volumes = asset.piece_volumes_m3()
+    single = len(asset.pieces) == 1
+    return [
+        PartSpec(
+            name=name if single else f"{name}_{k:02d}",
+            group=groups[k] if groups is not None else (group or name),
+            type="mesh",
+            vertices_m=tuple(tuple(float(c) for c in v) for v in piece),
+            pos_m=pos_m,
+            quat=quat,
+            mass_fraction=mass_fraction * float(volumes[k] / volumes.sum()),
+            source=asset,
+        )
+        for k, piece in enumerate(asset.pieces)
+    ]
 
 
 def _tube_parts(

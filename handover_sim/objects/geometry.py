@@ -73,16 +73,51 @@ def part_meshes(obj: ObjectSpec) -> list[trimesh.Trimesh]:
 
 
 def visual_mesh(obj: ObjectSpec) -> trimesh.Trimesh:
-    """All parts in one mesh for the viewer (overlapping shells, not a boolean union)."""
-    return trimesh.util.concatenate(part_meshes(obj))
+    """All parts in one mesh for the viewer (overlapping shells, not a boolean union);
+    the pieces cut from a mesh file are drawn as that mesh, once."""
+    meshes, drawn = [], set()
+    for part, mesh in zip(obj.parts, part_meshes(obj)):
+        if part.source is None:
+            meshes.append(mesh)
+        elif _source_key(part) not in drawn:
+            drawn.add(_source_key(part))
+            meshes.append(part.source.mesh().apply_transform(_part_transform(part)))
+    return trimesh.util.concatenate(meshes)
+
+
+def _source_key(part: PartSpec) -> tuple:
+    """Pieces of one placed mesh file share this key."""
+    return (part.source, part.pos_m, part.quat)
+
+
+def _part_transform(part: PartSpec) -> np.ndarray:
+    transform = np.eye(4)
+    transform[:3, :3] = part.rotation
+    transform[:3, 3] = part.pos_m
+    return transform
 
 
 @lru_cache(maxsize=128)
 def mass_properties(obj: ObjectSpec) -> MassProperties:
-    """Catalogue mass split by the parts' fractions; COM and inertia from trimesh."""
+    """Catalogue mass split by the parts' fractions; COM and inertia from trimesh.
+
+    The pieces cut from one mesh file count as one body: their summed mass with the COM
+    and inertia of the mesh itself (``MeshAsset``), not of the pieces' hulls."""
+    part_masses = [obj.mass_kg * part.mass_fraction for part in obj.parts]
     masses, coms, inertias = [], [], []
-    for part, mesh in zip(obj.parts, part_meshes(obj)):
-        mass = obj.mass_kg * part.mass_fraction
+    sources: dict[tuple, float] = {}
+    for part, mass in zip(obj.parts, part_masses):
+        if part.source is not None:
+            sources[_source_key(part)] = sources.get(_source_key(part), 0.0) + mass
+    for part, mass, mesh in zip(obj.parts, part_masses, part_meshes(obj)):
+        if part.source is not None:
+            if _source_key(part) in sources:  # the first piece stands for the whole mesh
+                mass = sources.pop(_source_key(part))
+                rot = part.rotation
+                masses.append(mass)
+                coms.append(rot @ np.asarray(part.source.com_m) + np.asarray(part.pos_m))
+                inertias.append(rot @ part.source.inertia_kg_m2(mass) @ rot.T)
+            continue
         mesh.density = mass / mesh.volume
         masses.append(mass)
         coms.append(np.asarray(mesh.center_mass))
@@ -99,7 +134,7 @@ def mass_properties(obj: ObjectSpec) -> MassProperties:
         mass_kg=total,
         com_m=tuple(float(v) for v in com),
         inertia_kg_m2=tuple(tuple(float(v) for v in row) for row in inertia),
-        part_masses_kg=tuple(masses),
+        part_masses_kg=tuple(part_masses),
     )
 
 
@@ -146,6 +181,16 @@ def chord_m(obj: ObjectSpec, point: np.ndarray, axis: np.ndarray) -> tuple[float
     (t_lo ≤ 0 ≤ t_hi). Raises ``ValueError`` if ``point`` is not inside the object.
     """
     point = np.asarray(point, dtype=float)
+    for lo, hi in line_intervals_m(obj, point, axis):
+        if lo <= 1e-9 and hi >= -1e-9:
+            return lo, hi
+    raise ValueError(f"{obj.name}: point {point.tolist()} is not inside the object")
+
+
+def line_intervals_m(obj: ObjectSpec, point: np.ndarray, axis: np.ndarray) -> list[tuple[float, float]]:
+    """Where the line ``point + t·axis`` runs inside the parts' convex hulls: the
+    intervals of t (m along the unit axis), sorted, joined where they touch or overlap."""
+    point = np.asarray(point, dtype=float)
     axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     intervals = []
     for mesh in part_meshes(obj):
@@ -174,10 +219,7 @@ def chord_m(obj: ObjectSpec, point: np.ndarray, axis: np.ndarray) -> tuple[float
             merged[-1][1] = max(merged[-1][1], hi)
         else:
             merged.append([lo, hi])
-    for lo, hi in merged:
-        if lo <= 1e-9 and hi >= -1e-9:
-            return lo, hi
-    raise ValueError(f"{obj.name}: point {point.tolist()} is not inside the object")
+    return [(lo, hi) for lo, hi in merged]
 
 
 def grasp_width_from_geometry_m(obj: ObjectSpec) -> float:
