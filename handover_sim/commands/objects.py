@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from handover_sim.objects.ycb_root import add_ycb_root_option, use_ycb_root
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,16 +37,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="robot hold check of the named objects (names or paths; none = all): position "
         "error in mm and angle error in deg at rest and moving ±2 cm at v_max, load vs weight in %%",
     )  # fmt: skip
+    add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.objects import get_object, load_catalog
 
+    use_ycb_root(args.ycb_root)
     catalog = load_catalog(args.catalog)
     if args.check is not None:
         names = args.check or list(catalog)
-        for name in names:  # fail on a bad name before starting any simulation
+        for name in names:  # fail on a bad name (or a missing scan) before starting any simulation
             get_object(name, catalog=args.catalog)
         return _check(names)
     objects = list(catalog.values())

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import os
 
+from handover_sim.objects.ycb_root import add_ycb_root_option, use_ycb_root
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -24,6 +26,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="write rerun recordings of failed trials (default), all trials, or none")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="run only the first N trials of the plan")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
+    add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
 
 
@@ -31,6 +34,7 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
 
+    use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
     table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume, record=args.record,
                          limit=args.limit)
     if not len(table):

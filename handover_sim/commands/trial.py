@@ -7,6 +7,7 @@ import json
 import math
 
 from handover_sim.errors import ConfigError
+from handover_sim.objects.ycb_root import add_ycb_root_option, use_ycb_root
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="hard cap on simulated time after the start, s (default 45)")
     parser.add_argument("--record", default=None, metavar="PATH.rrd", help="write a rerun recording of the trial")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
 
 
@@ -52,6 +54,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.behaviour is not None and args.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
                           field="--behaviour")
+    use_ycb_root(args.ycb_root)
     obj = get_object(args.object)
     get_participant(args.participant, population=args.population)
     load_policy(args.method)

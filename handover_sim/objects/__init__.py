@@ -6,8 +6,6 @@ from handover_sim.objects.catalog import (
     HumanGraspSpec,
     ObjectSpec,
     PartSpec,
-    get_object,
-    load_catalog,
 )
 
 __all__ = [
@@ -29,4 +27,11 @@ def __getattr__(name: str):
         from handover_sim.objects import mjcf
 
         return getattr(mjcf, name)
+    # The catalogue as resolved on this machine: YCB objects take their real scans where a
+    # YCB root is in force (--ycb-root / HANDOVER_SIM_YCB_ROOT), else exactly catalog.py's.
+    # ycb imports trimesh and scipy: loaded on first use too.
+    if name in ("get_object", "load_catalog"):
+        from handover_sim.objects import ycb
+
+        return getattr(ycb, name)
     raise AttributeError(f"module 'handover_sim.objects' has no attribute {name!r}")

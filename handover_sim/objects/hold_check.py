@@ -19,7 +19,8 @@ import mujoco
 import numpy as np
 
 from handover_sim.errors import SimulationError
-from handover_sim.objects.catalog import ObjectSpec, get_object, load_catalog
+from handover_sim.objects.catalog import ObjectSpec
+from handover_sim.objects.ycb import get_object, load_catalog  # with YCB scans where a root is in force
 from handover_sim.objects.mjcf import add_object_body
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.model import GRAVITY

@@ -42,7 +42,9 @@ COLLISION_MODES: tuple[str, ...] = ("hull", "decompose")
 #: lies outside the mesh (1 − V_mesh / V_hull > 0.05). Below that the hull adds at most
 #: 5 % spurious volume and a hand or pad meets it within a few mm of the real surface.
 #: Examples: a box 0, a can with a rim ≈ 0.01, a cup or a mug with a handle ≈ 0.3–0.65.
-#: A mesh without a volume (not watertight) has no ratio and is decomposed.
+#: A mesh without a volume (not watertight) has no ratio and takes its hull unless the part
+#: asks for ``collision = "decompose"``: CoACD must first remesh an open surface, which
+#: takes minutes (a 12-triangle open box: 4 min on a busy 2-core machine).
 CONCAVITY_THRESHOLD = 0.05
 
 #: CoACD parameters (``coacd.run_coacd`` keywords). Threshold 0.05 is CoACD's default
@@ -194,7 +196,7 @@ def mesh_asset(
         raise _error(f"mesh {file} is flat: its convex hull has no volume, so it cannot collide", "file")
     hull = mesh.convex_hull
     concavity = float(1.0 - mesh.volume / hull.volume) if solid else None
-    mode = collision or ("hull" if concavity is not None and concavity <= CONCAVITY_THRESHOLD else "decompose")
+    mode = collision or ("decompose" if concavity is not None and concavity > CONCAVITY_THRESHOLD else "hull")
     data = Path(file).read_bytes()
     key = _cache_key(data, scale)
     if mode == "hull":
