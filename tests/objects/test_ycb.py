@@ -49,7 +49,9 @@ def write_scan(root: Path, ref: str, mesh: trimesh.Trimesh, layout: str = "googl
 
 @pytest.fixture(autouse=True)
 def no_root_in_the_environment(monkeypatch):
-    monkeypatch.delenv(YCB_ROOT_ENV, raising=False)
+    """Empty = no root; monkeypatch removes the variable again after the test, also when
+    the test set it through ``use_ycb_root`` (as the CLI does)."""
+    monkeypatch.setenv(YCB_ROOT_ENV, "")
 
 
 @pytest.fixture
@@ -173,3 +175,17 @@ def test_poisson_is_used_when_google_16k_is_open(tmp_path, monkeypatch):
     original = catalog.get_object("gelatin_box").mass_properties
     np.testing.assert_allclose(scanned.mass_properties.com_m, original.com_m, atol=1e-9)
     np.testing.assert_allclose(scanned.mass_properties.inertia_kg_m2, original.inertia_kg_m2, atol=1e-12)
+
+
+def test_a_resolved_spec_carries_its_meshes_to_a_worker(root):
+    """What a worker gets (a pickled spec) builds the MJCF without the YCB folder or a cache."""
+    import pickle
+    import shutil
+
+    scanned = ycb.get_object("large_marker", ycb_root=root)
+    shipped = pickle.dumps(scanned)
+    shutil.rmtree(root)
+    received = pickle.loads(shipped)
+    assert received == scanned and received.mass_properties == scanned.mass_properties
+    model = objects.object_spec(received).compile()
+    assert model.mesh_vertnum[model.geom("object_visual").dataid[0]] == len(marker_scan().vertices)
