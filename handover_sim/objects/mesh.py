@@ -139,7 +139,8 @@ def load_mesh(file: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -
         raise _error(f"{file.name}: unknown mesh format; allowed: {', '.join(sorted(trimesh.available_formats()))}",
                      "file")
     try:
-        loaded = trimesh.load(file, force="mesh")
+        # geometry only: textures are not simulated, and a YCB texture map is megabytes
+        loaded = trimesh.load(file, force="mesh", skip_materials=True)
     except Exception as err:  # trimesh raises many types for a broken file
         raise _error(f"cannot read mesh {file}: {type(err).__name__}: {err}", "file") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:

@@ -19,7 +19,6 @@ from handover_sim import paths
 from handover_sim.errors import ConfigError
 from handover_sim.objects import catalog, geometry, mesh, object_spec
 from handover_sim.objects.catalog import get_object
-from handover_sim.objects.hold_check import hold_check
 
 #: The cup: outer radius, cavity radius, height, bottom thickness (m); 48 facets around.
 CUP_R, CUP_CAVITY_R, CUP_H, CUP_BOTTOM = 0.035, 0.029, 0.09, 0.006
@@ -288,9 +287,12 @@ def test_missing_or_unreadable_mesh_file_names_the_path(tmp_path):
         get_object(path)
 
 
-def test_cup_passes_the_robot_hold_check(cup):
-    result = hold_check(cup[1])
-    assert result.passed, result
+def test_cup_passes_the_robot_hold_check(cup, capsys):
+    from handover_sim.cli import main
+
+    assert main(["objects", "--check", str(cup[0])]) == 0  # `handover-sim objects --check cup.toml`
+    out = capsys.readouterr().out
+    assert "1 passed, 0 failed" in out and " ok" in out.splitlines()[2]
 
 
 def test_cup_firm_grasp_trial_succeeds_and_the_recording_shows_the_mesh(cup, tmp_path):
@@ -318,3 +320,15 @@ def test_cup_firm_grasp_trial_succeeds_and_the_recording_shows_the_mesh(cup, tmp
     assert len(positions) == len(cup_mesh().vertices)
     extent = positions.max(axis=0) - positions.min(axis=0)
     np.testing.assert_allclose(extent, [2 * CUP_R, 2 * CUP_R, CUP_H], atol=1e-4)
+
+
+@pytest.mark.parametrize("suffix", ["obj", "stl", "ply", "glb"])
+def test_the_formats_trimesh_reads_give_the_same_part(tmp_path, suffix):
+    box = trimesh.creation.box(extents=(0.04, 0.05, 0.1))
+    box.apply_translation([0, 0, 0.05])
+    path = write_object(tmp_path, "box", box, file=f"box.{suffix}", size=(0.04, 0.05, 0.1), width=0.04,
+                        z_band=(0.06, 0.09), human_hi=0.05)
+    obj = get_object(path)
+    assert obj.parts[0].source.file == tmp_path / f"box.{suffix}"
+    np.testing.assert_allclose(obj.aabb_m()[1], [0.02, 0.025, 0.1], atol=1e-9)
+    np.testing.assert_allclose(obj.mass_properties.com_m, [0.0, 0.0, 0.05], atol=1e-9)
