@@ -657,8 +657,9 @@ def _build_parts(raw: Any, tube_segments: int, base_dir: Path) -> list[PartSpec]
         allow("file", "scale", "collision", "com_m", "inertia_kg_m2", "pos_m", "quat")
         return mesh_asset_parts(asset_from_table(raw, base_dir), **common)
     if kind == "mesh":
+        if "vertices_m" not in raw:
+            raise _fail("required for a mesh, unless it names a mesh file: file = \"part.obj\"", field="vertices_m")
         allow("vertices_m", "pos_m", "quat")
-        need("vertices_m")
         vertices = raw["vertices_m"]
         if not isinstance(vertices, list):
             raise _fail("must be a list of [x, y, z] points", field="vertices_m")

@@ -332,3 +332,11 @@ def test_the_formats_trimesh_reads_give_the_same_part(tmp_path, suffix):
     assert obj.parts[0].source.file == tmp_path / f"box.{suffix}"
     np.testing.assert_allclose(obj.aabb_m()[1], [0.02, 0.025, 0.1], atol=1e-9)
     np.testing.assert_allclose(obj.mass_properties.com_m, [0.0, 0.0, 0.05], atol=1e-9)
+
+
+def test_a_mesh_part_needs_vertices_or_a_file(tmp_path):
+    path = write_object(tmp_path, "box", None, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
+                        human_hi=0.05)
+    path.write_text(path.read_text().replace('file = "box.obj"\n', ""))
+    with pytest.raises(ConfigError, match=r"part\[box\]\.vertices_m.*mesh file: file = "):
+        get_object(path)
