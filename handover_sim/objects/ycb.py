@@ -51,6 +51,9 @@ LAYOUTS: tuple[str, ...] = ("google_16k/textured.obj", "poisson/textured.obj")
 #: the catalogue's sizes are YCB's own, so a larger gap means another object or a unit error.
 SIZE_TOLERANCE = 0.25
 _SIZE_TOLERANCE_M = 0.010
+#: A stretch of the scan this close to the catalogue's TCP on the closing line is the one
+#: the pads hold (scan and catalogue model differ by mm); farther, the TCP is in a cavity.
+_GRASP_SNAP_M = 0.003
 #: Surface samples per mesh for placing the scan (seeded: the placement is repeatable).
 _ALIGN_SAMPLES = 2000
 
@@ -204,13 +207,20 @@ def _nearest_groups(obj: ObjectSpec, asset: mesh_files.MeshAsset, rotation: np.n
 
 
 def _grasp_on_scan(scanned: ObjectSpec, obj: ObjectSpec) -> catalogue.GraspSpec:
-    """The catalogue grasp, its width and TCP along the closing axis x from the scan: the
-    outermost surfaces on the line through the catalogue's TCP (where the pads close)."""
+    """The catalogue grasp, its width and TCP along the closing axis x from the scan, on the
+    line through the catalogue's TCP: the stretch of solid that holds the TCP (a wall, a
+    handle), or lies within ``_GRASP_SNAP_M`` of it (the scan's surface is not the
+    catalogue's); else the TCP is in a cavity and the pads close on the outermost surfaces."""
     tcp = np.asarray(obj.grasp.tcp_in_object_m)
     intervals = geometry.line_intervals_m(scanned, tcp, np.array([1.0, 0.0, 0.0]))
     if not intervals:
         raise ConfigError(f"the closing line through the TCP {tcp.tolist()} misses the scan", field="grasp.tcp_in_object_m")
-    t_lo, t_hi = intervals[0][0], intervals[-1][1]
+    gaps = [max(lo, -hi, 0.0) for lo, hi in intervals]  # distance from the TCP (t = 0) to each stretch
+    nearest = int(np.argmin(gaps))
+    if gaps[nearest] <= _GRASP_SNAP_M:
+        t_lo, t_hi = intervals[nearest]
+    else:
+        t_lo, t_hi = intervals[0][0], intervals[-1][1]
     width = t_hi - t_lo
     opening = float(read_toml(paths.object_catalog())["defaults"]["max_grasp_width_m"])
     if width >= opening:
