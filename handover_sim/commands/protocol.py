@@ -10,6 +10,8 @@ from pathlib import Path
 
 from handover_sim.config import cli_int, cli_text
 
+from handover_sim.objects.ycb_root import add_ycb_root_option, use_ycb_root
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -36,6 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
+    add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
 
 
@@ -53,6 +56,7 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
 
+    use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
     try:
         table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume,
                              record=args.record, limit=args.limit, executor=args.executor, address=args.address)

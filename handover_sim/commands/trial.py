@@ -10,6 +10,7 @@ from pathlib import Path
 
 from handover_sim.config import cli_int, cli_text
 from handover_sim.errors import ConfigError
+from handover_sim.objects.ycb_root import add_ycb_root_option, use_ycb_root
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,6 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="hard cap on simulated time after the start, s (default 45)")
     parser.add_argument("--record", default=None, metavar="PATH.rrd", help="write a rerun recording of the trial")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
 
 
@@ -72,6 +74,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.behaviour is not None and args.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{args.behaviour}'; allowed: {', '.join(OVERRIDES)}",
                           field="--behaviour")
+    use_ycb_root(args.ycb_root)
     _check_paths(args)
     obj = get_object(args.object)
     require_hold(obj)  # a user's object file: the robot must hold it (cached by content)

@@ -25,7 +25,8 @@ from handover_sim.errors import ConfigError
 from handover_sim.experiment.protocol import ExperimentConfig, ResolvedNames, TrialSpec, resolve_names
 from handover_sim.human.behaviours import BehaviourLibrary, load_behaviours
 from handover_sim.human.profile import ParticipantProfile, load_participants, participants_file
-from handover_sim.objects.catalog import ObjectSpec, get_object
+from handover_sim.objects.spec import ObjectSpec
+from handover_sim.objects.ycb import get_object  # the YCB scan where a root is in force
 from handover_sim.policy.interface import Policy
 from handover_sim.policy.loading import load_policy_config
 from handover_sim.trial.job import TrialJob

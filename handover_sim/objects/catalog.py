@@ -194,7 +194,7 @@ def _build_object(entry: Any, defaults: dict[str, Any], file: Path) -> ObjectSpe
     segments = int(defaults["tube_segments"])
     for index, part_raw in enumerate(part_entries):
         label = part_raw.get("name") if isinstance(part_raw, dict) and isinstance(part_raw.get("name"), str) else str(index)
-        parts.extend(build_parts(part_raw, segments, label=label))
+        parts.extend(build_parts(part_raw, segments, label=label, base_dir=file.parent))
 
     return ObjectSpec(
         name=name,

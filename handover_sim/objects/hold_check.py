@@ -23,8 +23,9 @@ import numpy as np
 
 from handover_sim import paths
 from handover_sim.errors import ConfigError, SimulationError
-from handover_sim.objects.catalog import get_object, is_catalogue_object, load_catalog
+from handover_sim.objects.catalog import is_catalogue_object
 from handover_sim.objects.spec import ObjectSpec
+from handover_sim.objects.ycb import get_object, load_catalog  # with YCB scans where a root is in force
 from handover_sim.objects.mjcf import add_object_body
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.model import GRAVITY

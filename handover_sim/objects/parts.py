@@ -8,6 +8,7 @@ A part table gives ``name``, ``type``, ``mass_fraction``, a placement (``pos_m``
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,15 +16,17 @@ import numpy as np
 from handover_sim.config import relocate
 from handover_sim.errors import ConfigError
 from handover_sim.objects.quaternion import AXIS_QUATS, IDENTITY, Quat, direction_quat, normalised, quat_multiply, quat_to_matrix
+from handover_sim.objects.mesh import MeshAsset, asset_from_table
 from handover_sim.objects.spec import CATALOGUE_PART_TYPES, PartSpec
 
-__all__ = ["build_parts", "tube_parts"]
+__all__ = ["build_parts", "mesh_asset_parts", "tube_parts"]
 
 #: Every field a part table may hold, and whether every part needs it.
 PART_KEYS = {
     "name": True, "type": True, "mass_fraction": True, "pos_m": False, "quat": False, "axis": False,
     "size_m": False, "radius_m": False, "length_m": False, "radii_m": False, "vertices_m": False,
     "from_m": False, "to_m": False, "wall_m": False, "bottom_m": False,
+    **{key: False for key in ("file", "scale", "collision", "com_m", "inertia_kg_m2")},  # mesh file
 }  # fmt: skip
 
 
@@ -86,15 +89,16 @@ def strings(table: dict[str, Any], key: str, prefix: str = "") -> tuple[str, ...
     return tuple(value)
 
 
-def build_parts(raw: Any, tube_segments: int, *, label: str) -> list[PartSpec]:
-    """One catalogue part → PartSpecs, errors located under ``part[<label>]``."""
+def build_parts(raw: Any, tube_segments: int, *, label: str, base_dir: Path) -> list[PartSpec]:
+    """One catalogue part → PartSpecs, errors located under ``part[<label>]``; a mesh
+    file is found relative to ``base_dir`` (the object file's folder)."""
     try:
-        return _build_parts(raw, tube_segments)
+        return _build_parts(raw, tube_segments, base_dir)
     except ConfigError as err:
         raise relocate(err, prefix=f"part[{label}]") from None
 
 
-def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
+def _build_parts(raw: Any, tube_segments: int, base_dir: Path) -> list[PartSpec]:
     check_keys(raw, PART_KEYS)
     name = string(raw, "name")
     kind = string(raw, "type")
@@ -136,9 +140,14 @@ def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
         allow("radii_m", "pos_m", "quat")
         need("radii_m", "pos_m")
         return [PartSpec(type="ellipsoid", radii_m=vector(raw, "radii_m", 3), **common)]
+    if kind == "mesh" and "file" in raw:  # a mesh file: convex pieces cut from it (objects/mesh.py)
+        allow("file", "scale", "collision", "com_m", "inertia_kg_m2", "pos_m", "quat")
+        return mesh_asset_parts(asset_from_table(raw, base_dir), **common)
     if kind == "mesh":
+        if "vertices_m" not in raw:
+            raise ConfigError("required for a mesh, unless it names a mesh file: file = \"part.obj\"",
+                              field="vertices_m")
         allow("vertices_m", "pos_m", "quat")
-        need("vertices_m")
         vertices = raw["vertices_m"]
         if not isinstance(vertices, list):
             raise ConfigError("must be a list of [x, y, z] points", field="vertices_m")
@@ -179,6 +188,30 @@ def _build_parts(raw: Any, tube_segments: int) -> list[PartSpec]:
         raise ConfigError(f"must be a multiple of 4, ≥ 8 (faces on ±x and ±y), got {tube_segments}",
                           field="tube_segments")
     return tube_parts(name, fraction, np.array(pos), quat, radius, wall, length, bottom, tube_segments)
+
+
+def mesh_asset_parts(
+    asset: MeshAsset, *, name: str, mass_fraction: float, pos_m: tuple[float, float, float], quat: Quat = IDENTITY,
+    group: str = "", groups: tuple[str, ...] | None = None,
+) -> list[PartSpec]:
+    """One convex part per collision piece of ``asset`` (``<name>`` alone, else ``<name>_00`` …),
+    placed by ``pos_m`` / ``quat``, the mass fraction split by piece volume. Every piece is
+    in group ``group`` (default ``name``) unless ``groups`` gives one per piece."""
+    volumes = asset.piece_volumes_m3()
+    single = len(asset.pieces) == 1
+    return [
+        PartSpec(
+            name=name if single else f"{name}_{k:02d}",
+            group=groups[k] if groups is not None else (group or name),
+            type="mesh",
+            vertices_m=tuple(tuple(float(c) for c in v) for v in piece),
+            pos_m=pos_m,
+            quat=quat,
+            mass_fraction=mass_fraction * float(volumes[k] / volumes.sum()),
+            source=asset,
+        )
+        for k, piece in enumerate(asset.pieces)
+    ]
 
 
 def tube_parts(

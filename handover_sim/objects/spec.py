@@ -11,11 +11,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 
 from handover_sim.errors import ConfigError
+if TYPE_CHECKING:
+    from handover_sim.objects.mesh import MeshAsset
 from handover_sim.objects.quaternion import IDENTITY, Quat, quat_to_matrix, side_vector
 
 Vec3 = tuple[float, float, float]
@@ -110,6 +112,9 @@ class PartSpec:
     vertices_m: tuple[Vec3, ...] | None = None
     #: Catalogue entry the part came from (the wall boxes of a tube share its name).
     group: str = ""
+    #: Mesh-file part: the mesh this convex piece was cut from (visual geometry and mass
+    #: properties come from it, see ``objects/mesh.py``); None for every other part.
+    source: "MeshAsset | None" = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         _require_finite(self, "pos_m", "quat", "mass_fraction", "size_m", "radius_m", "length_m", "radii_m", "vertices_m")
