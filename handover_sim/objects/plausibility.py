@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from handover_sim.errors import ConfigError
-from handover_sim.objects.geometry import chord_m
+from handover_sim.objects.geometry import line_intervals_m
 from handover_sim.objects.spec import LENGTH_TOL_M, ObjectSpec, PartSpec
 
 __all__ = ["DENSITY_RANGE_KG_M3", "FRICTION_RANGE", "MIN_THICKNESS_M", "check_plausible"]
@@ -88,11 +88,17 @@ def check_plausible(obj: ObjectSpec) -> None:
                 f"{part_volume * 1e6:.4g} cm³) is outside the physical range {dlo:g}–{dhi:g} kg/m³",
                 field="mass_kg" if len(obj.parts) == 1 else f"part[{part.group}].mass_fraction",
             )
-    try:
-        t_lo, t_hi = chord_m(obj, np.asarray(obj.grasp.tcp_in_object_m), np.array([1.0, 0.0, 0.0]))
-    except ValueError:
-        raise ConfigError(f"{list(obj.grasp.tcp_in_object_m)} is not inside any part of the object",
-                          field="grasp.tcp_in_object_m") from None
+    tcp = np.asarray(obj.grasp.tcp_in_object_m)
+    intervals = line_intervals_m(obj, tcp, np.array([1.0, 0.0, 0.0]))
+    holding = [(lo, hi) for lo, hi in intervals if lo <= 1e-9 and hi >= -1e-9]
+    if holding:  # the fingers close on the solid around the TCP (a wall, a handle, a body)
+        t_lo, t_hi = holding[0]
+    elif intervals and intervals[0][0] < 0 < intervals[-1][1]:
+        # The TCP in a cavity (a cup held across its rim): the fingers meet the outermost surfaces.
+        t_lo, t_hi = intervals[0][0], intervals[-1][1]
+    else:
+        raise ConfigError(f"{list(obj.grasp.tcp_in_object_m)} is not inside the object, nor between its surfaces "
+                          "along the closing axis (x)", field="grasp.tcp_in_object_m")
     extent = t_hi - t_lo
     if abs(extent - obj.grasp.width_m) > LENGTH_TOL_M:
         raise ConfigError(

@@ -137,7 +137,7 @@ def _build(obj: ObjectSpec, file: Path, scan: trimesh.Trimesh) -> ObjectSpec:
     def resolve(shift: np.ndarray) -> mesh_files.MeshAsset:
         if solid:
             return mesh_files.mesh_asset(scan, file, collision=collision)
-        props = obj.mass_properties  # an open scan keeps the catalogue model's COM and inertia
+        props = geometry.mass_properties(obj)  # an open scan keeps the catalogue model's COM and inertia
         com = rotation.T @ (np.asarray(props.com_m) - shift)
         inertia = rotation.T @ np.asarray(props.inertia_kg_m2) @ rotation
         return mesh_files.mesh_asset(scan, file, collision=collision, com_m=tuple(com),

@@ -15,6 +15,7 @@ import pytest
 import rerun as rr
 import trimesh
 
+from handover_sim.objects.geometry import mass_properties
 from handover_sim import paths
 from handover_sim.errors import ConfigError
 from handover_sim.objects import catalog, geometry, mesh, object_spec
@@ -132,7 +133,7 @@ def test_cup_is_decomposed_into_convex_pieces_that_keep_its_shape(cup):
 
 def test_cup_mass_properties_come_from_the_mesh(cup):
     path, obj = cup
-    props = obj.mass_properties
+    props = mass_properties(obj)
     # centre of mass of the solid cup, exact for the faceted prism too (both radii shrink alike)
     outer, cavity = CUP_R**2 * CUP_H, CUP_CAVITY_R**2 * (CUP_H - CUP_BOTTOM)
     com_z = (outer * CUP_H / 2 - cavity * (CUP_BOTTOM + (CUP_H - CUP_BOTTOM) / 2)) / (outer - cavity)
@@ -204,8 +205,8 @@ def test_box_takes_its_hull_and_matches_the_primitive_box(tmp_path, cache):
         'type = "mesh"\nfile = "box.obj"', f'type = "box"\nsize_m = {list(size)}\npos_m = [0.0, 0.0, {size[2] / 2}]'))
     primitive = get_object(primitive_file)
     assert primitive.parts[0].type == "box"
-    np.testing.assert_allclose(obj.mass_properties.com_m, primitive.mass_properties.com_m, atol=1e-12)
-    np.testing.assert_allclose(obj.mass_properties.inertia_kg_m2, primitive.mass_properties.inertia_kg_m2,
+    np.testing.assert_allclose(mass_properties(obj).com_m, mass_properties(primitive).com_m, atol=1e-12)
+    np.testing.assert_allclose(mass_properties(obj).inertia_kg_m2, mass_properties(primitive).inertia_kg_m2,
                                rtol=1e-9, atol=1e-15)
     assert geometry.grasp_width_from_geometry_m(obj) == pytest.approx(size[0])
 
@@ -219,7 +220,7 @@ def test_scale_pos_and_quat_place_the_mesh(tmp_path, cache):
     np.testing.assert_allclose(obj.aabb_m()[1] - obj.aabb_m()[0], [0.04, 0.12, 0.05], atol=1e-9)
     visual = geometry.visual_mesh(obj)
     np.testing.assert_allclose(visual.bounds, obj.aabb_m(), atol=1e-9)
-    np.testing.assert_allclose(obj.mass_properties.com_m, [0.0, 0.0, 0.025], atol=1e-12)
+    np.testing.assert_allclose(mass_properties(obj).com_m, [0.0, 0.0, 0.025], atol=1e-12)
 
 
 def test_sheet_is_refused_with_a_clear_error(tmp_path):
@@ -250,7 +251,7 @@ def test_open_mesh_is_used_when_its_mass_properties_are_given(tmp_path, cache):
     path = write_object(tmp_path, "open_box", box, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
                         human_hi=0.05, extra=extra)
     obj = get_object(path)
-    props = obj.mass_properties
+    props = mass_properties(obj)
     np.testing.assert_allclose(props.com_m, [0.0, 0.0, 0.04])
     np.testing.assert_allclose(np.diag(props.inertia_kg_m2), [2e-4, 1.8e-4, 9e-5])
     assert obj.parts[0].source.concavity is None
@@ -332,7 +333,7 @@ def test_the_formats_trimesh_reads_give_the_same_part(tmp_path, suffix):
     obj = get_object(path)
     assert obj.parts[0].source.file == tmp_path / f"box.{suffix}"
     np.testing.assert_allclose(obj.aabb_m()[1], [0.02, 0.025, 0.1], atol=1e-9)
-    np.testing.assert_allclose(obj.mass_properties.com_m, [0.0, 0.0, 0.05], atol=1e-9)
+    np.testing.assert_allclose(mass_properties(obj).com_m, [0.0, 0.0, 0.05], atol=1e-9)
 
 
 def test_a_mesh_part_needs_vertices_or_a_file(tmp_path):

@@ -15,6 +15,7 @@ import pytest
 import trimesh
 
 import handover_sim.objects as objects
+from handover_sim.objects.geometry import mass_properties
 from handover_sim import paths
 from handover_sim.errors import ConfigError
 from handover_sim.objects import catalog, geometry, ycb
@@ -86,8 +87,8 @@ def test_gelatin_box_scan_is_placed_in_the_catalogue_frame(root):
     np.testing.assert_allclose(hi, [GELATIN[0] / 2, GELATIN[1] / 2, GELATIN[2]], atol=1e-9)
     assert scanned.grasp.width_m == pytest.approx(GELATIN[0], abs=1e-9)
     # the same box as the catalogue's: the same mass properties, now from the scan
-    np.testing.assert_allclose(scanned.mass_properties.com_m, original.mass_properties.com_m, atol=1e-9)
-    np.testing.assert_allclose(scanned.mass_properties.inertia_kg_m2, original.mass_properties.inertia_kg_m2,
+    np.testing.assert_allclose(mass_properties(scanned).com_m, mass_properties(original).com_m, atol=1e-9)
+    np.testing.assert_allclose(mass_properties(scanned).inertia_kg_m2, mass_properties(original).inertia_kg_m2,
                                rtol=1e-6, atol=1e-12)
     # the robot holds it (the MJCF is built from the spec alone)
     assert hold_check(scanned).passed
@@ -125,14 +126,14 @@ def test_the_environment_variable_and_the_option_choose_the_root(root, monkeypat
     assert os.environ[YCB_ROOT_ENV] == str(root.resolve())
     assert objects.get_object("gelatin_box").parts[0].source is not None
     assert objects.get_object("tv_remote") is catalog.get_object("tv_remote")  # not from YCB: unchanged
-    # the trial loop looks objects up by name: it gets the scan
+    # planning resolves objects by name for the trial job: it gets the scan
+    from handover_sim.experiment.plan import resolve_job
     from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-    from handover_sim.trial.loop import Trial
 
     spec = TrialSpec(trial_id="P01/gelatin_box/active_sensing", experiment="test", participant="P01",
                      population="study", object="gelatin_box", method="active_sensing", session_order=0,
                      plan_index=0, seed=0, behaviour="firm_grasp", settings=TrialSettings())
-    assert Trial(spec).object.parts[0].source.file.is_relative_to(root.resolve())
+    assert resolve_job(spec).object.parts[0].source.file.is_relative_to(root.resolve())
 
 
 def test_bad_roots_are_clear_errors(tmp_path, monkeypatch):
@@ -172,9 +173,9 @@ def test_poisson_is_used_when_google_16k_is_open(tmp_path, monkeypatch):
     (tmp_path / "009_gelatin_box" / "poisson" / "textured.obj").unlink()
     scanned = ycb.get_object("gelatin_box", ycb_root=tmp_path)
     assert scanned.parts[0].source.file.parent.name == "google_16k"
-    original = catalog.get_object("gelatin_box").mass_properties
-    np.testing.assert_allclose(scanned.mass_properties.com_m, original.com_m, atol=1e-9)
-    np.testing.assert_allclose(scanned.mass_properties.inertia_kg_m2, original.inertia_kg_m2, atol=1e-12)
+    original = mass_properties(catalog.get_object("gelatin_box"))
+    np.testing.assert_allclose(mass_properties(scanned).com_m, original.com_m, atol=1e-9)
+    np.testing.assert_allclose(mass_properties(scanned).inertia_kg_m2, original.inertia_kg_m2, atol=1e-12)
 
 
 def test_a_resolved_spec_carries_its_meshes_to_a_worker(root):
@@ -186,6 +187,6 @@ def test_a_resolved_spec_carries_its_meshes_to_a_worker(root):
     shipped = pickle.dumps(scanned)
     shutil.rmtree(root)
     received = pickle.loads(shipped)
-    assert received == scanned and received.mass_properties == scanned.mass_properties
+    assert received == scanned and mass_properties(received) == mass_properties(scanned)
     model = objects.object_spec(received).compile()
     assert model.mesh_vertnum[model.geom("object_visual").dataid[0]] == len(marker_scan().vertices)
