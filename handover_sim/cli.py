@@ -18,6 +18,7 @@ from handover_sim.errors import HandoverSimError
 #: Command modules under ``handover_sim.commands``, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "protocol",
+    "sweep",
     "report",
     "trial",
     "robot",

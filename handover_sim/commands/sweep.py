@@ -1,0 +1,46 @@
+"""``handover-sim sweep``: run a base experiment at every point of a sensitivity sweep."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="run an experiment at every point of a sweep (grid or zip of axes) into one store",
+        description="Run the base experiment of SWEEP.toml at every point of its axes (any --set key of the "
+                    "experiment, 'cohort_seed' or 'population.<key into the population model>'; see "
+                    "handover_sim/experiment/sweep.py for the file format). Every point is validated before "
+                    "the first trial; all trials go into OUT/trials.parquet with the columns 'point' and "
+                    "'axis.<key>'. An interrupted sweep continues with --resume. Then prints the sweep report.",
+    )
+    parser.add_argument("sweep", help="sweep file (TOML), e.g. experiments/demo_sweep.toml")
+    parser.add_argument("--out", required=True, help="sweep folder (created; must not hold results unless --resume)")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+                        help="parallel trial processes (default: 2 or the CPU count if lower)")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local process pool (default) or Ray")
+    parser.add_argument("--address", default=None, help="Ray cluster to join (with --executor ray; default: start "
+                                                        "a local Ray instance)")
+    parser.add_argument("--resume", action="store_true", help="continue a sweep folder, skipping finished trials")
+    parser.add_argument("--record", choices=("failed", "all", "none"), default="none",
+                        help="write rerun recordings of failed trials, all trials, or none (default: none)")
+    parser.add_argument("--no-report", action="store_true", help="do not print the sweep report at the end")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from handover_sim.experiment.sweep_report import markdown, write_sweep_report
+    from handover_sim.experiment.sweep_run import run_sweep
+
+    table = run_sweep(args.sweep, args.out, workers=args.workers, executor=args.executor, address=args.address,
+                      resume=args.resume, record=args.record)
+    if not len(table):
+        print(f"no trials run into {args.out}")
+        return 0
+    summary = write_sweep_report(args.out)
+    if not args.no_report:
+        print(markdown(summary), end="")
+    return 0

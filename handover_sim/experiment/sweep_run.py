@@ -1,0 +1,123 @@
+"""Running a sweep: every point's trials through one executor into one store under DIR.
+
+Each row gets its point's columns (`point`, `axis.<key>`); `--resume` skips the trials
+already stored, so an interrupted sweep continues where it stopped. The sweep
+definition (with every point's axes) is written to `DIR/sweep.json` before the first
+trial; a resume with a different sweep is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from handover_sim.errors import ConfigError
+from handover_sim.experiment.protocol import TrialSpec
+from handover_sim.experiment.store import RunFolder, write_json
+from handover_sim.experiment.sweep import (SWEEP_FILE, PreparedPoint, SweepConfig, axis_column, load_sweep,
+                                           prepare_points)
+
+
+def _cell(value: Any) -> Any:
+    """An axis value as a table cell: lists as JSON text (one column type per axis)."""
+    return json.dumps(value) if isinstance(value, list) else value
+
+
+def _make_executor(kind: str, workers: int, address: str | None):
+    from handover_sim.experiment.runner import make_executor
+
+    if kind == "local":
+        if address is not None:
+            raise ConfigError("--address is for --executor ray", field="address")
+        return make_executor(workers)
+    if kind == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("handover_sim.experiment.executors") is None:
+            raise ConfigError("--executor ray is not available yet in this version (no "
+                              "handover_sim.experiment.executors); use --executor local", field="executor")
+        from handover_sim.experiment import executors  # SEAM: the lead wires the Ray executor here
+
+        return executors.make_executor(kind, workers=workers, address=address)
+    raise ConfigError(f"expected one of ['local', 'ray'], got {kind!r}", field="executor")
+
+
+def _run_rows(jobs: list[tuple[TrialSpec, str | None, str]], folder: RunFolder, executor: Any,
+              columns: Mapping[str, Mapping[str, Any]], on_row: Callable[[dict[str, Any]], None]) -> None:
+    """Run trial jobs, add each row's point columns, append it to the store as it finishes.
+
+    SEAM for the merge: uses the runner's job function and the store's append; with
+    trial jobs / the append-only store this becomes their batch API.
+    """
+    from handover_sim.experiment.runner import _run_one
+
+    for row in executor.map_unordered(_run_one, jobs):
+        row = row | dict(columns[row["trial_id"]])
+        folder.append([row])
+        on_row(row)
+
+
+def sweep_metadata(sweep: SweepConfig, prepared: list[PreparedPoint]) -> dict[str, Any]:
+    return sweep.to_dict() | {
+        "points": [{"id": p.point.id, "axes": dict(p.point.axes), "experiment_file": str(p.experiment_file),
+                    "population": p.config.population, "trials": len(p.specs)} for p in prepared],
+        "trials": sum(len(p.specs) for p in prepared)}
+
+
+def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, executor: Any = "local",
+              address: str | None = None, resume: bool = False, progress: bool = True,
+              record: str = "none") -> Any:
+    """Run (or resume) a sweep into DIR; returns the table of all points' trials.
+
+    `executor` is "local", "ray" or an object with `map_unordered` (tests)."""
+    import pandas as pd
+    from tqdm import tqdm
+
+    sweep = load_sweep(sweep_file)
+    folder = RunFolder(out)
+    folder.prepare(resume=resume)
+    previous_path = folder.directory / SWEEP_FILE
+    if not resume and previous_path.exists():
+        raise ConfigError(f"already holds {SWEEP_FILE}; pass --resume to continue it or choose another --out",
+                          file=folder.directory)
+    if resume and folder.trials_path.exists() and not previous_path.exists():
+        raise ConfigError(f"holds trials but no {SWEEP_FILE}: not a sweep folder (a protocol run?); choose another "
+                          "--out", file=folder.directory)
+    engine = _make_executor(executor, workers, address) if isinstance(executor, str) else executor
+    previous = json.loads(previous_path.read_text()) if resume and previous_path.exists() else None
+    definition = json.loads(json.dumps(sweep.to_dict(), default=str))
+    if previous is not None and {k: previous.get(k) for k in definition} != definition:
+        changed = sorted(k for k in definition if previous.get(k) != definition[k])
+        raise ConfigError(f"the sweep differs ({', '.join(changed)}) from the one this folder was started with; "
+                          "resume with the same sweep file or choose another --out", file=folder.directory)
+    prepared = prepare_points(sweep, folder.directory, resume=previous is not None)
+    meta = json.loads(json.dumps(sweep_metadata(sweep, prepared), default=str))
+    if previous is not None and previous != meta:
+        raise ConfigError("the sweep's points differ from the ones this folder was started with; resume with the "
+                          "same sweep file or choose another --out", file=folder.directory)
+    folder.write_metadata(meta | {"source": str(sweep.source)}, sys.argv)
+    write_json(previous_path, meta)
+    columns = {s.trial_id: {"point": p.point.id, **{axis_column(k): _cell(v) for k, v in p.point.axes.items()}}
+               for p in prepared for s in p.specs}
+    specs = [s for p in prepared for s in p.specs]
+    done = folder.done_ids()
+    todo = [s for s in specs if s.trial_id not in done]
+    recordings = None if record == "none" else str(folder.recordings)
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial", desc=sweep.name,
+               disable=not progress, dynamic_ncols=True)
+
+    def on_row(row: dict[str, Any]) -> None:
+        bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
+        bar.update()
+
+    try:
+        _run_rows([(s, recordings, record) for s in todo], folder, engine, columns, on_row)
+    finally:
+        bar.close()
+    table = folder.load()
+    return table if len(table) else pd.DataFrame()
+
+
+__all__ = ["run_sweep", "sweep_metadata"]
