@@ -9,6 +9,7 @@ import tomllib
 import pandas as pd
 import pytest
 
+from handover_sim import paths
 from handover_sim.cli import main
 from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
@@ -157,7 +158,7 @@ def test_an_unknown_set_key_names_the_point(folder, tmp_path):
 
 
 def test_toml_text_reads_back():
-    for table in (read_toml("scenarios/population.toml"), read_toml("experiments/paper.toml"),
+    for table in (read_toml(paths.SCENARIOS / "population.toml"), read_toml(paths.EXPERIMENTS / "paper.toml"),
                   {"a": {"b.c": [1, 2.5, "x", True], "d": {"e": []}}, "arr": [{"name": "n", "w": {"v": 1}}]}):
         assert tomllib.loads(dumps(table)) == table
 
@@ -305,3 +306,10 @@ def test_ray_is_refused_clearly_until_wired(folder, tmp_path):
     with pytest.raises(ConfigError, match="ray") as err:
         run_sweep(path, tmp_path / "out", executor="ray", progress=False)
     assert err.value.field == "executor"
+
+
+def test_the_shipped_sweeps_parse():
+    assert [dict(p.axes) for p in expand(load_sweep(paths.EXPERIMENTS / "demo_sweep.toml"))] == [
+        {"robot.gripper_latency_s": a, "policy.force_thr.release_force_n": b} for a in (0.5, 1.0) for b in (1.0, 2.0)]
+    points = expand(load_sweep(paths.EXPERIMENTS / "sensitivity.toml"))
+    assert len(points) == 19 * 5 and {p.axes["cohort_seed"] for p in points} == {101, 102, 103, 104, 105}
