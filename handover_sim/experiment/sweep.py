@@ -5,14 +5,18 @@ A sweep file:
 
     name = "demo"
     experiment = "smoke"          # base experiment: a name in experiments/ or a path
-                                  # (relative paths from the sweep file's folder)
+                                  # (relative paths: from the sweep file's folder, else
+                                  # from the project root)
     combine = "grid"              # every combination; "zip": the i-th value of each axis;
                                   # "each": one axis at a time, the others at the base
                                   # experiment's values (axes with `cross = true` are
                                   # crossed with every point instead)
     population_model = "scenarios/population.toml"   # optional (this is the default)
-    cohort_seed = 5               # optional: the seed of population.* axes' cohorts
-    limit = 6                     # optional: the first N trials of each point's plan
+    # cohort_seed = 5             # the seed of population.* axes' cohorts (needed with
+                                  # such axes unless a cohort_seed axis gives the seeds)
+    limit = 6                     # optional: the first N trials of each point's plan (the
+                                  # plan is participant by participant: for quick checks;
+                                  # reduce a protocol with [set] participants/objects)
     [set]                         # optional: --set keys applied to every point
     "trial.max_duration_s" = 20.0
     [[axis]]
@@ -29,7 +33,7 @@ Arrays of tables of the population model are addressed by their `name`:
 `population.exploration_style.direct.weight`. A redrawn cohort has the count and id
 prefix of the base experiment's population and is written to `DIR/cohorts/`; every
 point's resolved experiment is written to `DIR/points/<point>.toml`, so one point can
-be rerun alone with `handover-sim protocol DIR/points/<point>.toml`. Every point is
+be rerun alone with `handover-sim protocol DIR/points/<point>.toml` (its whole plan). Every point is
 built and validated (experiment, cohort, names, assignment) before the first trial.
 """
 
@@ -48,6 +52,7 @@ from handover_sim.errors import ConfigError
 from handover_sim.experiment.overrides import apply_overrides
 from handover_sim.experiment.protocol import (ExperimentConfig, TrialSpec, experiment_path, load_experiment, plan,
                                               resolve_names)
+from handover_sim.experiment.sweep_cohort import check_unchanged, draw_cohort
 from handover_sim.experiment.toml_text import dumps
 
 SWEEP_FILE = "sweep.json"
@@ -162,9 +167,16 @@ def _parse_axis(i: int, table: Any, *, file: Path) -> Axis:
     return Axis(key=key, values=tuple(values), cross=cross)
 
 
-def _resolve(text: str, *, base: Path) -> Path:
+def _resolve(text: str, *, base: Path, file: Path, field_name: str) -> Path:
+    """A path from the sweep file: absolute, or relative to the sweep file's folder,
+    else to the project root (so `scenarios/population.toml` works from experiments/)."""
     path = Path(text)
-    return path if path.is_absolute() else (base / path).resolve()
+    candidates = [path] if path.is_absolute() else [(base / path).resolve(), (paths.ROOT / path).resolve()]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise ConfigError(f"file not found (looked for {' and '.join(map(str, candidates))})", file=file,
+                      field=field_name)
 
 
 def load_sweep(path: str | Path) -> SweepConfig:
@@ -183,7 +195,8 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if not isinstance(experiment, str) or not experiment:
         raise ConfigError("must be an experiment name (e.g. smoke) or a path", file=file, field="experiment")
     is_path = experiment.endswith(".toml") or "/" in experiment
-    experiment_file = _resolve(experiment, base=file.parent) if is_path else experiment_path(experiment)
+    experiment_file = (_resolve(experiment, base=file.parent, file=file, field_name="experiment") if is_path
+                       else experiment_path(experiment))
     if not experiment_file.is_file():
         known = ", ".join(sorted(p.stem for p in paths.EXPERIMENTS.glob("*.toml")))
         raise ConfigError(f"experiment not found: {experiment_file} (known experiments: {known})", file=file,
@@ -236,7 +249,8 @@ def load_sweep(path: str | Path) -> SweepConfig:
     model = data.get("population_model")
     if model is not None and (not isinstance(model, str) or not model):
         raise ConfigError("must be a path to a population model TOML", file=file, field="population_model")
-    model_file = _resolve(model, base=file.parent) if model else paths.SCENARIOS / "population.toml"
+    model_file = (_resolve(model, base=file.parent, file=file, field_name="population_model") if model
+                  else paths.SCENARIOS / "population.toml")
     return SweepConfig(name=data["name"], source=file, experiment=experiment_file, combine=combine, axes=axes,
                        population_model=model_file, cohort_seed=seed, limit=limit, overrides=overrides)
 
@@ -274,78 +288,6 @@ def experiment_from_table(table: Mapping[str, Any], file: str | Path) -> Experim
     return load_experiment(file)
 
 
-def _named_arrays_to_tables(node: Any) -> Any:
-    """Arrays of tables whose entries all have a `name` → tables by name (so a dotted key
-    can address `exploration_style.direct.weight`); `_tables_to_named_arrays` undoes it."""
-    if isinstance(node, dict):
-        return {k: _named_arrays_to_tables(v) for k, v in node.items()}
-    if (isinstance(node, list) and node and all(isinstance(e, dict) and isinstance(e.get("name"), str) for e in node)
-            and len({e["name"] for e in node}) == len(node)):
-        return {"__named_array__": [e["name"] for e in node], **{e["name"]: e for e in node}}
-    return node
-
-
-def _tables_to_named_arrays(node: Any, *, file: Path, where: str = "") -> Any:
-    if isinstance(node, dict):
-        if "__named_array__" in node:
-            names = node["__named_array__"]
-            extra = sorted(set(node) - {"__named_array__", *names})
-            if extra:
-                raise ConfigError(f"no entry named {extra[0]!r}; known: {names}", file=file, field=f"{where}.{extra[0]}")
-            return [node[name] for name in names]
-        return {k: _tables_to_named_arrays(v, file=file, where=f"{where}.{k}" if where else k) for k, v in node.items()}
-    return node
-
-
-def _check_unchanged(path: Path, text: str, *, resume: bool) -> None:
-    """On resume, a point's files must be what the sweep folder was started with."""
-    if resume and path.exists() and path.read_text(encoding="utf-8") != text:
-        raise ConfigError("differs from the file this sweep folder was started with (the base experiment, the "
-                          "population model or the sweep changed?); resume with the same content or choose another "
-                          "--out", file=path)
-
-
-def _base_cohort(population: str, *, file: Path) -> tuple[int, str]:
-    """Count and id prefix of a participant file (ids `<prefix><digits>`)."""
-    from handover_sim.human.population import load_participants
-
-    ids = list(load_participants(population))
-    prefixes = {m.group(1) if (m := re.fullmatch(r"(.*?)\d+", pid)) else None for pid in ids}
-    if len(prefixes) != 1 or None in prefixes:
-        raise ConfigError(f"a cohort is redrawn with the base population's id prefix, but its ids {ids} do not share "
-                          "one '<prefix><number>' form", file=file, field="population")
-    return len(ids), prefixes.pop()
-
-
-def _draw_cohort(sweep: SweepConfig, point: Point, *, population: str, seed: int, model_overrides: dict[str, Any],
-                 directory: Path, resume: bool) -> Path:
-    from handover_sim.human.population import load_participants, load_population, draw_participants, profiles_to_toml
-
-    count, prefix = _base_cohort(population, file=sweep.experiment)
-    cohorts = directory / "cohorts"
-    cohorts.mkdir(parents=True, exist_ok=True)
-    model_file = sweep.population_model
-    if model_overrides:
-        table = _named_arrays_to_tables(read_toml(sweep.population_model))
-        table = _tables_to_named_arrays(apply_overrides(table, model_overrides, file=str(sweep.population_model)),
-                                        file=sweep.population_model)
-        model_file = cohorts / f"{point.id}-model.toml"
-        text = (f"# Population model of sweep {sweep.name}, point {point.id}: {sweep.population_model} with "
-                f"{json.dumps(model_overrides)}\n" + dumps(table))
-        _check_unchanged(model_file, text, resume=resume)
-        model_file.write_text(text, encoding="utf-8")
-    model = load_population(model_file)
-    profiles = draw_participants(model, count=count, prefix=prefix, seed=seed)
-    out = cohorts / f"{point.id}.toml"
-    header = (f"Cohort of sweep {sweep.name}, point {point.id}: {count} participants {prefix}… drawn from\n"
-              f"{model_file} with seed {seed}. Written by `handover-sim sweep`; do not edit.")
-    text = profiles_to_toml(profiles, header=header)
-    _check_unchanged(out, text, resume=resume)
-    out.write_text(text, encoding="utf-8")
-    load_participants(out)  # the written file must read back
-    return out
-
-
 def _prepare_point(sweep: SweepConfig, base: dict[str, Any], point: Point, directory: Path, resume: bool) -> tuple[
         ExperimentConfig, list[TrialSpec], Path, Path | None]:
     exp_axes = {k: v for k, v in point.axes.items() if k != COHORT_SEED and not k.startswith(POPULATION_PREFIX)}
@@ -354,11 +296,12 @@ def _prepare_point(sweep: SweepConfig, base: dict[str, Any], point: Point, direc
     seed = point.axes.get(COHORT_SEED, sweep.cohort_seed)
     model_overrides = {k[len(POPULATION_PREFIX):]: v for k, v in point.axes.items() if k.startswith(POPULATION_PREFIX)}
     if seed is not None or model_overrides:
-        cohort = _draw_cohort(sweep, point, population=str(table.get("population", "")), seed=int(seed),
-                              model_overrides=model_overrides, directory=directory, resume=resume)
+        cohort = draw_cohort(sweep_name=sweep.name, point_id=point.id, population=str(table.get("population", "")),
+                             experiment_file=sweep.experiment, model_file=sweep.population_model, seed=int(seed),
+                             model_overrides=model_overrides, directory=directory, resume=resume)
         table["population"] = str(cohort)
     experiment_file = directory / "points" / f"{point.id}.toml"
-    _check_unchanged(experiment_file, dumps(table), resume=resume)
+    check_unchanged(experiment_file, dumps(table), resume=resume)
     config = experiment_from_table(table, experiment_file)
     specs = plan(config, resolve_names(config))
     return config, specs[: sweep.limit] if sweep.limit else specs, experiment_file, cohort

@@ -76,7 +76,7 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
     from tqdm import tqdm
 
     sweep = load_sweep(sweep_file)
-    folder = RunFolder(out)
+    folder = RunFolder(Path(out).resolve())  # point files name absolute paths: one spelling of DIR
     folder.prepare(resume=resume)
     previous_path = folder.directory / SWEEP_FILE
     if not resume and previous_path.exists():

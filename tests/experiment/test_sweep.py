@@ -120,6 +120,7 @@ AXIS = '[[axis]]\nkey = "trial.max_duration_s"\nvalues = [2.0, 3.0]\n'
     ('bogus = 1\n' + AXIS, "bogus", "unknown field"),
     ('[set]\n"trial.max_duration_s" = 1.0\n' + AXIS, "set.trial.max_duration_s", "both an axis"),
     ('[set]\npopulation = "study"\n[[axis]]\nkey = "cohort_seed"\nvalues = [1]\n', "axis", "population"),
+    ('population_model = "nope.toml"\n' + AXIS, "population_model", "file not found"),
     ("", "axis", "missing"),
 ])
 def test_bad_sweep_files_are_refused_with_the_field(folder, text, field, match):
@@ -128,6 +129,14 @@ def test_bad_sweep_files_are_refused_with_the_field(folder, text, field, match):
     with pytest.raises(ConfigError, match=match) as err:
         load_sweep(path)
     assert err.value.field == field and err.value.file == str(path)
+
+
+def test_relative_paths_from_the_sweep_folder_then_the_project(folder):
+    (folder / "model.toml").write_text((paths.SCENARIOS / "population.toml").read_text())
+    here = load_sweep(_sweep(folder, 'population_model = "model.toml"\n' + AXIS))
+    root = load_sweep(_sweep(folder, 'population_model = "scenarios/population.toml"\n' + AXIS))
+    assert here.population_model == (folder / "model.toml").resolve()
+    assert root.population_model == (paths.SCENARIOS / "population.toml").resolve()
 
 
 def test_an_unknown_experiment_is_refused(folder):
@@ -313,3 +322,16 @@ def test_the_shipped_sweeps_parse():
         {"robot.gripper_latency_s": a, "policy.force_thr.release_force_n": b} for a in (0.5, 1.0) for b in (1.0, 2.0)]
     points = expand(load_sweep(paths.EXPERIMENTS / "sensitivity.toml"))
     assert len(points) == 19 * 5 and {p.axes["cohort_seed"] for p in points} == {101, 102, 103, 104, 105}
+
+
+def test_the_documented_example_parses(tmp_path):
+    import handover_sim.experiment.sweep as module
+
+    doc = module.__doc__
+    example = doc[doc.index("    name = "):doc.index("\nArrays of tables")]
+    path = tmp_path / "example.toml"
+    path.write_text(textwrap.dedent(example))
+    sweep = load_sweep(path)
+    assert [a.key for a in sweep.axes] == ["policy.force_thr.release_force_n", "cohort_seed",
+                                           "population.lateral_push.force_n.centre.low"]
+    assert len(expand(sweep)) == 2 * 3 * 2
