@@ -3,7 +3,11 @@ into one store (axis columns, resume after an interruption, refusals)."""
 
 import importlib.util
 import json
+import signal
+import subprocess
+import sys
 import textwrap
+import time
 import tomllib
 
 import pandas as pd
@@ -279,6 +283,34 @@ def test_an_interrupted_sweep_resumes_with_each_trial_once(reference, tmp_path):
     pd.testing.assert_frame_equal(_comparable(resumed), _comparable(table))
     again = run_sweep(path, out, workers=1, resume=True, progress=False)  # nothing left to run
     pd.testing.assert_frame_equal(again, resumed)
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_resumes_to_the_uninterrupted_table(reference, tmp_path):
+    path, _, table = reference
+    out = tmp_path / "killed"
+    command = [sys.executable, "-m", "handover_sim.cli", "sweep", str(path), "--out", str(out), "--workers", "1",
+               "--no-report"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = RunFolder(out)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and process.poll() is None:
+        if folder.trials_path.exists() and 1 <= len(folder.load()) < 4:
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert 1 <= len(folder.load()) < 4, "the sweep should have been killed midway"
+    resumed = run_sweep(path, out, workers=2, resume=True, progress=False)
+    assert resumed["trial_id"].is_unique and len(resumed) == 4
+    pd.testing.assert_frame_equal(_comparable(resumed), _comparable(table))
+
+
+def test_the_command_resumes_a_finished_sweep_and_prints_its_report(reference, capsys):
+    path, out, table = reference
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--resume"]) == 0
+    assert "## Ranking stability" in capsys.readouterr().out
+    pd.testing.assert_frame_equal(RunFolder(out).load(), table)
 
 
 def test_resume_refuses_a_changed_base_experiment(reference):
