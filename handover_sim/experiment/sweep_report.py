@@ -30,6 +30,7 @@ BASELINES = ("force_thr", "weight_thr")
 #: The issue's criterion for "the ranking holds": the subject's success rate at least
 #: this far above both baselines' (a rate difference: 0.20 = 20 percentage points).
 LEAD = 0.20
+RANKING_PNG = "sweep_ranking.png"
 
 
 def _methods(table: pd.DataFrame) -> dict[str, Any]:
@@ -142,7 +143,7 @@ def plot_name(key: str) -> str:
 
 def write_sweep_report(directory: str | Path) -> dict[str, Any]:
     """Build report.md, report.json and one PNG per axis in the sweep folder."""
-    from handover_sim.viz.sweep_plots import axis_plot
+    from handover_sim.viz.sweep_plots import axis_plot, ranking_plot
 
     directory = Path(directory)
     if not is_sweep_folder(directory):
@@ -153,6 +154,9 @@ def write_sweep_report(directory: str | Path) -> dict[str, Any]:
         if entries:
             axis_plot(key, entries, directory / plot_name(key))
             summary["plots"].append(plot_name(key))
+    if any(p.get("lead") is not None for p in summary["points"]):
+        ranking_plot(summary["points"], lead=LEAD, subject=SUBJECT, path=directory / RANKING_PNG)
+        summary["plots"].append(RANKING_PNG)
     (directory / REPORT_MD).write_text(markdown(summary))
     (directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
     return summary

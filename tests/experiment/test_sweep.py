@@ -20,6 +20,7 @@ from handover_sim.errors import ConfigError
 from handover_sim.experiment.runner import SerialExecutor
 from handover_sim.experiment.store import RunFolder
 from handover_sim.experiment.sweep import expand, load_sweep, prepare_points
+from handover_sim.experiment.sweep_report import summarise_sweep
 from handover_sim.experiment.sweep_run import run_sweep
 from handover_sim.experiment.toml_text import dumps
 from handover_sim.human.population import draw_participants, load_participants, load_population, profiles_to_toml
@@ -276,6 +277,8 @@ def test_an_interrupted_sweep_resumes_with_each_trial_once(reference, tmp_path):
     with pytest.raises(KeyboardInterrupt):
         run_sweep(path, out, executor=_Interrupting(1), progress=False)
     assert len(RunFolder(out).load()) == 1
+    partial = summarise_sweep(out)  # a report of a partial sweep shows what is there
+    assert [p["trials"] for p in partial["points"]] == [1, 0] and partial["points"][1]["methods"] == {}
     with pytest.raises(ConfigError, match="--resume"):
         run_sweep(path, out, workers=1, progress=False)
     resumed = run_sweep(path, out, workers=1, resume=True, progress=False)

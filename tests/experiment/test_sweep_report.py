@@ -80,7 +80,7 @@ def test_report_files_json_and_cli(tmp_path, capsys):
     summary = write_sweep_report(directory)
     holds = {p["axes"]["robot.gripper_latency_s"]: p["holds"] for p in summary["points"]}
     assert holds[1.0] is False  # force_thr at 0.8 is within 20 points of active_sensing's 0.9
-    for name in ("sweep_robot_gripper_latency_s.png", "sweep_cohort_seed.png"):
+    for name in ("sweep_robot_gripper_latency_s.png", "sweep_cohort_seed.png", "sweep_ranking.png"):
         assert (directory / name).stat().st_size > 1000
     assert main(["report", str(directory), "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
