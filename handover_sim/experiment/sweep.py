@@ -50,7 +50,8 @@ from handover_sim import paths
 from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.overrides import apply_overrides
-from handover_sim.experiment.protocol import (ExperimentConfig, TrialSpec, experiment_path, load_experiment, plan,
+from handover_sim.experiment.plan import plan
+from handover_sim.experiment.protocol import (ExperimentConfig, TrialSpec, experiment_path, load_experiment,
                                               resolve_names)
 from handover_sim.experiment.sweep_cohort import check_unchanged, draw_cohort
 from handover_sim.experiment.toml_text import dumps

@@ -47,7 +47,7 @@ def check_unchanged(path: Path, text: str, *, resume: bool) -> None:
 
 def _base_cohort(population: str, *, file: Path) -> tuple[int, str]:
     """Count and id prefix of a participant file (ids `<prefix><digits>`)."""
-    from handover_sim.human.population import load_participants
+    from handover_sim.human.profile import load_participants
 
     ids = list(load_participants(population))
     prefixes = {m.group(1) if (m := re.fullmatch(r"(.*?)\d+", pid)) else None for pid in ids}
@@ -62,7 +62,8 @@ def draw_cohort(*, sweep_name: str, point_id: str, population: str, experiment_f
     """`DIR/cohorts/<point>.toml`: the base population's count and prefix drawn with
     `seed` from the population model, modified by `model_overrides` (then written to
     `DIR/cohorts/<point>-model.toml`)."""
-    from handover_sim.human.population import load_participants, load_population, draw_participants, profiles_to_toml
+    from handover_sim.human.population import draw_participants, load_population, profiles_to_toml
+    from handover_sim.human.profile import load_participants
 
     count, prefix = _base_cohort(population, file=experiment_file)
     cohorts = directory / "cohorts"

@@ -14,8 +14,11 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.protocol import TrialSpec
+from handover_sim.experiment.executors import make_executor
+from handover_sim.experiment.plan import ContentResolver
+from handover_sim.experiment.runner import _run_one
 from handover_sim.experiment.store import RunFolder, write_json
+from handover_sim.trial.job import TrialJob
 from handover_sim.experiment.sweep import (SWEEP_FILE, PreparedPoint, SweepConfig, axis_column, load_sweep,
                                            prepare_points)
 
@@ -25,34 +28,10 @@ def _cell(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, list) else value
 
 
-def _make_executor(kind: str, workers: int, address: str | None):
-    from handover_sim.experiment.runner import make_executor
-
-    if kind == "local":
-        if address is not None:
-            raise ConfigError("--address is for --executor ray", field="address")
-        return make_executor(workers)
-    if kind == "ray":
-        import importlib.util
-
-        if importlib.util.find_spec("handover_sim.experiment.executors") is None:
-            raise ConfigError("--executor ray is not available yet in this version (no "
-                              "handover_sim.experiment.executors); use --executor local", field="executor")
-        from handover_sim.experiment import executors  # SEAM: the lead wires the Ray executor here
-
-        return executors.make_executor(kind, workers=workers, address=address)
-    raise ConfigError(f"expected one of ['local', 'ray'], got {kind!r}", field="executor")
-
-
-def _run_rows(jobs: list[tuple[TrialSpec, str | None, str]], folder: RunFolder, executor: Any,
+def _run_rows(jobs: list[tuple[TrialJob, str | None, str]], folder: RunFolder, executor: Any,
               columns: Mapping[str, Mapping[str, Any]], on_row: Callable[[dict[str, Any]], None]) -> None:
-    """Run trial jobs, add each row's point columns, append it to the store as it finishes.
-
-    SEAM for the merge: uses the runner's job function and the store's append; with
-    trial jobs / the append-only store this becomes their batch API.
-    """
-    from handover_sim.experiment.runner import _run_one
-
+    """Run trial jobs (the runner's job function, any executor), add each row's point
+    columns, append it to the store as it finishes."""
     for row in executor.map_unordered(_run_one, jobs):
         row = row | dict(columns[row["trial_id"]])
         folder.append([row])
@@ -85,7 +64,7 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
     if resume and folder.trials_path.exists() and not previous_path.exists():
         raise ConfigError(f"holds trials but no {SWEEP_FILE}: not a sweep folder (a protocol run?); choose another "
                           "--out", file=folder.directory)
-    engine = _make_executor(executor, workers, address) if isinstance(executor, str) else executor
+    engine = make_executor(executor, workers, address) if isinstance(executor, str) else executor
     previous = json.loads(previous_path.read_text()) if resume and previous_path.exists() else None
     definition = json.loads(json.dumps(sweep.to_dict(), default=str))
     if previous is not None and {k: previous.get(k) for k in definition} != definition:
@@ -112,10 +91,12 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
         bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
         bar.update()
 
+    resolver = ContentResolver()  # each point's content resolved once per distinct name
     try:
-        _run_rows([(s, recordings, record) for s in todo], folder, engine, columns, on_row)
+        _run_rows([(resolver.job(s), recordings, record) for s in todo], folder, engine, columns, on_row)
     finally:
         bar.close()
+        folder.close()
     table = folder.load()
     return table if len(table) else pd.DataFrame()
 

@@ -17,14 +17,15 @@ from handover_sim import paths
 from handover_sim.cli import main
 from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.runner import SerialExecutor
+from handover_sim.experiment.executors import SerialExecutor
 from handover_sim.experiment.store import RunFolder
 from handover_sim.experiment.sweep import expand, load_sweep, prepare_points
 from handover_sim.experiment.sweep_report import summarise_sweep
 from handover_sim.experiment.sweep_run import run_sweep
 from handover_sim.experiment.toml_text import dumps
-from handover_sim.human.population import draw_participants, load_participants, load_population, profiles_to_toml
-from handover_sim.trial.loop import NONDETERMINISTIC_COLUMNS
+from handover_sim.human.population import draw_participants, load_population, profiles_to_toml
+from handover_sim.human.profile import load_participants
+from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 
 TINY = """
 name = "tiny"
