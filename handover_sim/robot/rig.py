@@ -44,9 +44,12 @@ class RobotRig:
         self.state = ArmState(model, data, self.index)
         self.controller = CartesianController(model, data, self.index, controller or ControllerConfig())
         self.gripper = Gripper(model, self.index)
-        self.ft = ForceTorqueSensor(data, self.index, self.sensing.ft, rng, self.dt)
+        # Each sensor draws from its own child of the sensing generator, so a setting
+        # of one sensor (a camera fault) never shifts another's noise draw.
+        ft_rng, camera_rng = rng.spawn(2)
+        self.ft = ForceTorqueSensor(data, self.index, self.sensing.ft, ft_rng, self.dt)
         self.observer = MomentumObserver(self.sensing.observer.gain_per_s, self.dt)
-        self.camera = HandCamera(self.sensing.camera, rng)
+        self.camera = HandCamera(self.sensing.camera, camera_rng)
         self.load_n = 0.0
         #: TCP minus the centre of the part the person takes (world, m; see Observation).
         self.handover_offset_m = np.zeros(3)
