@@ -13,13 +13,22 @@ __all__ = ["HandCamera"]
 
 class HandCamera:
     """RGB-D estimate p of the human palm: true position + Gaussian noise, captured at
-    `rate_hz` and delivered `latency_s` later."""
+    `rate_hz` and delivered `latency_s` later; a frame is lost with `dropout_prob`
+    (the estimate keeps the last frame that arrived).
+
+    Noise is drawn for every frame, lost or not, and losses come from a child of the
+    camera's generator, so a dropout setting does not shift the noise of the frames
+    that arrive."""
 
     def __init__(self, config: CameraConfig, rng: np.random.Generator) -> None:
         self.period = 1.0 / config.rate_hz
         self.latency = config.latency_s
         self.noise = config.noise_m
         self.rng = rng
+        self.dropout_prob = config.dropout_prob
+        self._dropout_rng = rng.spawn(1)[0] if self.dropout_prob > 0 else None
+        #: Frames lost so far.
+        self.lost_frames = 0
         self._pending: deque[tuple[float, np.ndarray]] = deque()
         self._next_capture = 0.0
         self.estimate: np.ndarray | None = None
@@ -37,7 +46,11 @@ class HandCamera:
     def update(self, time_s: float, true_position: np.ndarray) -> np.ndarray:
         """Capture when a frame is due, deliver frames whose latency has passed."""
         if time_s + 1e-9 >= self._next_capture:
-            self._pending.append((self._next_capture + self.latency, self._measure(true_position)))
+            frame = self._measure(true_position)
+            if self._dropout_rng is not None and self._dropout_rng.random() < self.dropout_prob:
+                self.lost_frames += 1
+            else:
+                self._pending.append((self._next_capture + self.latency, frame))
             self._next_capture += self.period
         while self._pending and self._pending[0][0] <= time_s + 1e-9:
             self.estimate = self._pending.popleft()[1]

@@ -29,6 +29,9 @@ def _check_fields(config: Any, *, positive: frozenset[str] = frozenset(), signed
         value = getattr(config, f.name)
         if is_dataclass(value):
             continue
+        if isinstance(f.default, tuple) and isinstance(value, (list, tuple)):
+            value = tuple(value)  # a 3-vector given as a list (or an array's tolist)
+            object.__setattr__(config, f.name, value)
         values = value if isinstance(value, tuple) else (value,)
         if isinstance(value, tuple):
             check(len(value) == 3, f.name, f"expected 3 values [x, y, z], got {list(value)!r}")
@@ -43,21 +46,39 @@ def _check_fields(config: Any, *, positive: frozenset[str] = frozenset(), signed
 @dataclass(frozen=True, kw_only=True)
 class FTConfig:
     """The wrist F/T sensor. Vectors are [x, y, z] in the sensor's own frame
-    (`ft_site`: z along the flange axis, which in the side grasp points horizontally
-    at the person). Noise is redrawn every reading (1 kHz)."""
+    (`ft_site`: z along the flange axis, which in the side grasp is horizontal, world
+    x at the start pose). Noise is redrawn every reading (1 kHz)."""
 
     #: Force noise σ per sensor axis (N); ATI Gamma resolution 1/160 N, DESIGN start
     #: 0.05 N on x, y covers electrical noise and vibration, 0.1 N on z.
     noise_force_n: Vector3 = (0.05, 0.05, 0.1)
     #: Torque noise σ on each sensor axis (N·m); DESIGN start 0.0025 N·m.
     noise_torque_nm: float = 0.0025
+    #: Constant force offset per sensor axis (N). Default none: the paper's sensor is
+    #: taken as calibrated.
+    bias_n: Vector3 = (0.0, 0.0, 0.0)
+    #: Force drift per sensor axis (N/s): the offset grows as drift·t, t from the
+    #: sensor's first reading (the trial's setup, before the grasp: the sensor was
+    #: tared with the hand empty; the trial clock starts once the grasp has settled
+    #: and L is measured, about 1.3 s later with the default windows). Default none.
+    drift_n_per_s: Vector3 = (0.0, 0.0, 0.0)
+    #: Dropouts (lost packets) start as a Poisson process at this rate (1/s); during
+    #: one the reading freezes at its last value. 0: none (default).
+    dropout_rate_hz: float = 0.0
+    #: How long one dropout lasts (s); needed (> 0) when `dropout_rate_hz` > 0.
+    dropout_s: float = 0.0
+    #: The reading arrives this late (s), rounded to whole physics steps. Default 0:
+    #: the paper's 1 kHz sensor read at the control rate.
+    latency_s: float = 0.0
+    #: Each force axis clips at ± this (N); 0: no saturation (default; an ATI Gamma's
+    #: range, 32–130 N, is far above a handover's forces).
+    saturation_n: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_fields(self)
-
-    @property
-    def noisy(self) -> bool:
-        return any(self.noise_force_n) or self.noise_torque_nm > 0
+        _check_fields(self, signed=frozenset({"bias_n", "drift_n_per_s"}))
+        check(self.dropout_rate_hz == 0 or self.dropout_s > 0, "dropout_s",
+              f"must be > 0 s when dropout_rate_hz > 0 (got dropout_s = {self.dropout_s!r}, "
+              f"dropout_rate_hz = {self.dropout_rate_hz!r})")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,9 +102,13 @@ class CameraConfig:
     latency_s: float = 0.05
     #: Frame rate (Hz); the L515 at 30 Hz.
     rate_hz: float = 30.0
+    #: Each frame is lost with this probability (the estimate keeps the last frame
+    #: that arrived); 0: none (default), 1: only the view before the trial.
+    dropout_prob: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self, positive=frozenset({"rate_hz"}))
+        check(self.dropout_prob <= 1, "dropout_prob", f"must be a probability in [0, 1], got {self.dropout_prob!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,7 +128,8 @@ class SensingConfig:
         _check_fields(self, positive=frozenset({"load_window_s"}))
 
     def noise_free(self) -> "SensingConfig":
-        """The same sensing without F/T or camera noise (for checks)."""
+        """The same sensing without F/T or camera noise (for checks); faults (bias,
+        drift, dropouts, latency, saturation) stay as set."""
         return replace(
             self,
             ft=replace(self.ft, noise_force_n=(0.0, 0.0, 0.0), noise_torque_nm=0.0),

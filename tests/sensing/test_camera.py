@@ -38,3 +38,54 @@ def test_camera_noise_has_configured_sigma():
     frames = np.array([p for _, p in new_frames(run_camera(camera, 200.0))])
     assert len(frames) > 5000
     assert frames.std(axis=0) == pytest.approx([0.01] * 3, rel=0.05)
+
+
+@pytest.mark.parametrize("rate_hz, latency_s", [(10.0, 0.2), (60.0, 0.0)])
+def test_camera_rate_and_latency_as_set(rate_hz, latency_s):
+    camera = HandCamera(CameraConfig(noise_m=0.0, rate_hz=rate_hz, latency_s=latency_s), np.random.default_rng(0))
+    camera.reset(0.0, np.zeros(3))
+    changes = new_frames(run_camera(camera, 2.0, lambda t: np.array([t, 0.0, 0.0])))
+    expected = round((2.0 - latency_s) * rate_hz)
+    assert abs(len(changes) - expected) <= 1
+    for t, p in changes:
+        assert t - p[0] == pytest.approx(latency_s, abs=1.5e-3)
+    captures = np.array([p[0] for _, p in changes])
+    assert np.diff(captures) == pytest.approx(np.full(len(captures) - 1, 1.0 / rate_hz), abs=1.5e-3)
+
+
+def test_camera_dropout_loses_frames_and_keeps_the_last_one():
+    moving = lambda t: np.array([t, 0.0, 0.0])  # noqa: E731
+    camera = HandCamera(CameraConfig(noise_m=0.0, dropout_prob=0.3), np.random.default_rng(2))
+    camera.reset(0.0, np.zeros(3))
+    seen = run_camera(camera, 100.0, moving)
+    captured = round(100.0 * 30.0)
+    assert camera.lost_frames / captured == pytest.approx(0.3, abs=0.03)
+    changes = new_frames(seen)
+    assert len(changes) + camera.lost_frames == pytest.approx(captured, abs=2)
+    # Every estimate is a frame that arrived (capture time = latency before it was
+    # delivered, never later), and between arrivals it holds the last one.
+    captures = np.array([p[0] for _, p in changes])
+    gaps = np.round(np.diff(captures) * 30.0)
+    assert set(gaps) >= {1.0, 2.0, 3.0}
+    for t, p in seen:
+        assert 0.0 <= t - p[0] <= 0.05 + (gaps.max() + 1) / 30.0
+
+
+def test_camera_dropout_does_not_shift_the_noise_of_arriving_frames():
+    frames = {}
+    for prob in (0.0, 0.5):
+        camera = HandCamera(CameraConfig(noise_m=0.01, dropout_prob=prob), np.random.default_rng(4))
+        camera.reset(0.0, np.zeros(3))
+        # The hand steps 1 m per frame along x, so a frame's x tells its capture.
+        arrived = new_frames(run_camera(camera, 5.0, lambda t: np.array([np.floor(t * 30.0 + 1e-6), 0, 0])))
+        frames[prob] = {round(p[0]): p for _, p in arrived}
+    assert 0 < len(frames[0.5]) < len(frames[0.0])
+    for capture, p in frames[0.5].items():
+        np.testing.assert_array_equal(p, frames[0.0][capture])
+
+
+def test_camera_dropout_one_keeps_the_view_before_the_trial():
+    camera = HandCamera(CameraConfig(noise_m=0.0, dropout_prob=1.0), np.random.default_rng(0))
+    camera.reset(0.0, np.array([0.5, 0.0, 1.0]))
+    seen = run_camera(camera, 1.0, lambda t: np.array([t, 0.0, 0.0]))
+    assert all(np.array_equal(p, [0.5, 0.0, 1.0]) for _, p in seen)

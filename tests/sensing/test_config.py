@@ -57,3 +57,9 @@ def test_noise_free_removes_noise_only():
     assert config.camera.noise_m == 0.0
     assert config.camera.rate_hz == 30.0
     assert config.observer.gain_per_s == 70.0
+
+
+def test_vectors_given_as_lists_become_tuples():
+    config = FTConfig(bias_n=[0, 0, 0.5])
+    assert config.bias_n == (0, 0, 0.5)
+    assert hash(config) == hash(FTConfig(bias_n=(0, 0, 0.5)))
