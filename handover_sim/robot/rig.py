@@ -139,6 +139,7 @@ class RobotRig:
         self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
                                           half_extent_m=box_half_extent_m)
         self.released = False
+        self.ft.start_trial()
         self.camera.reset(time_s, hand_position_m)
         return self.observation(time_s, self.camera.estimate)
 

@@ -58,9 +58,8 @@ class FTConfig:
     #: taken as calibrated.
     bias_n: Vector3 = (0.0, 0.0, 0.0)
     #: Force drift per sensor axis (N/s): the offset grows as drift·t, t from the
-    #: sensor's first reading (the trial's setup, before the grasp: the sensor was
-    #: tared with the hand empty; the trial clock starts once the grasp has settled
-    #: and L is measured, about 1.3 s later with the default windows). Default none.
+    #: trial's start (t = 0: the grasp has settled and L is measured, so L does not
+    #: see it; a sensor used without a trial drifts from its first reading). Default none.
     drift_n_per_s: Vector3 = (0.0, 0.0, 0.0)
     #: Dropouts (lost packets) start as a Poisson process at this rate (1/s); during
     #: one the reading freezes at its last value. 0: none (default).

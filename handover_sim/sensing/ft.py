@@ -60,6 +60,8 @@ class ForceTorqueSensor:
         self.bias = np.array(config.bias_n, dtype=float)
         self._drift = np.array(config.drift_n_per_s, dtype=float)
         self._drifting = bool(self._drift.any())
+        #: The reading from which the drift grows (`start_trial` moves it to the trial's start).
+        self._drift_from = 0
         self._offset = self.bias.copy()
         self._delay_steps = round(config.latency_s / self.dt)
         self._ring = np.zeros((self._delay_steps, 6))
@@ -100,6 +102,11 @@ class ForceTorqueSensor:
         self._cursor += 1
         return row
 
+    def start_trial(self) -> None:
+        """The trial starts now (after the grasp and the load measurement): the drift
+        grows from here (`drift_n_per_s` is linear from the trial's start)."""
+        self._drift_from = self.readings
+
     def force_world(self) -> np.ndarray:
         """Read the sensor (into `wrench`, site frame) and return the force the sensor
         plate exerts on the gripper in the world frame (N)."""
@@ -133,7 +140,7 @@ class ForceTorqueSensor:
             np.matmul(self._site_rotation, self.force, out=self._world)
             return self._world
         if self._drifting:
-            np.multiply(self._drift, t, out=self._offset)
+            np.multiply(self._drift, (k - self._drift_from) * self.dt, out=self._offset)
             self._offset += self.bias
         kernels.force_world(raw, noise, self._offset, self._site_rotation, self.wrench, self._world)
         if self._saturation > 0:

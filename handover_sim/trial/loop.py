@@ -36,7 +36,7 @@ from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.sensing.sensors import SensingConfig
+from handover_sim.sensing.config import SensingConfig
 from handover_sim.trial.frame import GroundTruth, Recorder, RobotFrame, StepFrame, TrialInfo
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.outcome import OutcomeWatch

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from handover_sim.errors import ConfigError
+from handover_sim.experiment.plan import resolve_job
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.robot.checks import _apply_test_force, _force_trace, payload_rig
 from handover_sim.sensing.config import CameraConfig, FTConfig, SensingConfig, sensing_from_table
@@ -243,15 +244,17 @@ def test_each_sensor_has_its_own_stream():
 
 
 def test_drift_on_sensor_z_makes_force_thr_release_before_any_touch():
-    """Policy-visible: 2 N/s of drift along sensor z (horizontal) grows unseen by L
-    and pushes ‖f‖ over force_thr's 1 N before the person touches the object."""
+    """Policy-visible: 2 N/s of drift along sensor z (horizontal) grows from the trial's
+    start unseen by L and pushes ‖f‖ over force_thr's 1 N before the person touches."""
     spec = TrialSpec(trial_id="X02/mustard_bottle/force_thr", experiment="tests", participant="X02",
                      population="pilot", object="mustard_bottle", method="force_thr", session_order=0,
                      plan_index=0, seed=7, behaviour="firm_grasp", settings=TrialSettings(max_duration_s=10.0))
-    plain = Trial(spec).run()
+    job = resolve_job(spec)
+    plain = Trial(job).run()
     assert plain.outcome == "success"
     assert plain.release_time_s >= plain.first_contact_time_s > 0.5
-    drifting = Trial(spec, sensing=SensingConfig(ft=FTConfig(drift_n_per_s=(0.0, 0.0, 2.0)))).run()
+    drifting = Trial(job, sensing=SensingConfig(ft=FTConfig(drift_n_per_s=(0.0, 0.0, 2.0)))).run()
     assert drifting.outcome == "premature_release"
     assert math.isnan(drifting.first_contact_time_s)
-    assert drifting.release_time_s < 0.1
+    # 1 N of drift after 0.5 s of the trial (the drift grows from the trial's start)
+    assert 0.4 < drifting.release_time_s < plain.first_contact_time_s
