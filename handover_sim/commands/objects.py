@@ -117,7 +117,8 @@ def _check(names: list[str]) -> int:
         )
     failed = sum(not r.passed for r in results)
     print(f"limits: {HoldCheckResult.POSITION_LIMIT_MM:g} mm, {HoldCheckResult.ANGLE_LIMIT_DEG:g}°, load within "
-          f"{HoldCheckResult.LOAD_LIMIT_PCT:g} % of the weight; each object held 5 s at rest and 5 s moving ±2 cm "
+          f"{HoldCheckResult.LOAD_LIMIT_PCT:g} % of the weight (or 3 standard errors of the noisy load, for light "
+          f"objects); each object held 5 s at rest and 5 s moving ±2 cm "
           f"vertically at v_max")
     print(f"{len(results) - failed} passed, {failed} failed")
     return 1 if failed else 0

@@ -10,7 +10,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
         help="summarise a run folder: success rates with 95 %% CIs, outcomes, times, breakdowns",
-        description="Build report.md, report.json and success_rates.png in RUN_DIR from its trials.parquet "
+        description="Build report.md, report.json and success_rates.png in RUN_DIR from its trial table "
                     "and print the Markdown table (or the JSON with --json).",
     )
     parser.add_argument("run_dir", help="a folder written by `handover-sim protocol` or `handover-sim sweep`")

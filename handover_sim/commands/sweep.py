@@ -13,7 +13,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run the base experiment of SWEEP.toml at every point of its axes (any --set key of the "
                     "experiment, 'cohort_seed' or 'population.<key into the population model>'; see "
                     "handover_sim/experiment/sweep.py for the file format). Every point is validated before "
-                    "the first trial; all trials go into OUT/trials.parquet with the columns 'point' and "
+                    "the first trial; all trials go into one store OUT/trials/ with the columns 'point' and "
                     "'axis.<key>'. An interrupted sweep continues with --resume. Then prints the sweep report.",
     )
     parser.add_argument("sweep", help="sweep file (TOML), e.g. experiments/demo_sweep.toml")

@@ -46,7 +46,7 @@ class RecordedTrial:
 
 
 def recorded_trials(run_dir: str | Path) -> list[RecordedTrial]:
-    """The recordings of a run folder in plan order, joined with `trials.parquet`."""
+    """The recordings of a run folder in plan order, joined with its trial table."""
     from handover_sim.viz.recording import recording_filename
     from handover_sim.experiment.store import RunFolder
 

@@ -1,4 +1,4 @@
-"""The report of a run, built from its `trials.parquet` alone (a separate step from
+"""The report of a run, built from its trial table (`trials/`) alone (a separate step from
 running): per-method success rates with 95 % confidence intervals across participants
 (t interval over per-participant rates, as the paper's figure), outcome counts,
 handover times, breakdowns by object, weight class and behaviour, and the failures.

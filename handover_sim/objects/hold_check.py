@@ -49,6 +49,10 @@ class HoldCheckResult:
     moving_angle_error_deg: float
     #: Vertical load measured by the wrist F/T sensor at rest, as % of the object's weight.
     load_vs_weight_pct: float
+    #: How far the load may be from the weight (%): 2 %, or 3 standard errors of the
+    #: load window's mean under the sensor's noise where that is more (a 16 g marker
+    #: weighs 0.155 N; 0.1 N of noise averaged over 200 readings leaves ±0.007 N, 4.6 %).
+    load_limit_pct: float = 2.0
 
     #: Thresholds of the issue: 2 mm, 2°, load within 2 % of the weight.
     POSITION_LIMIT_MM: ClassVar[float] = 2.0
@@ -60,7 +64,7 @@ class HoldCheckResult:
         return (
             max(self.rest_position_error_mm, self.moving_position_error_mm) <= self.POSITION_LIMIT_MM
             and max(self.rest_angle_error_deg, self.moving_angle_error_deg) <= self.ANGLE_LIMIT_DEG
-            and abs(self.load_vs_weight_pct - 100.0) <= self.LOAD_LIMIT_PCT
+            and abs(self.load_vs_weight_pct - 100.0) <= self.load_limit_pct
         )
 
 
@@ -122,7 +126,16 @@ def hold_check(obj: ObjectSpec, *, hold_s: float = 5.0, probe_m: float = 0.02, s
         moving_position_error_mm=moving[0],
         moving_angle_error_deg=moving[1],
         load_vs_weight_pct=100.0 * load / (obj.mass_kg * GRAVITY),
+        load_limit_pct=max(HoldCheckResult.LOAD_LIMIT_PCT, 100.0 * 3.0 * _load_standard_error_n(rig) / (obj.mass_kg * GRAVITY)),
     )
+
+
+def _load_standard_error_n(rig: RobotRig) -> float:
+    """Standard error of the load L from the F/T noise: the largest axis σ over the
+    number of readings averaged (a bound: L is the vertical component)."""
+    sensing = rig.sensing
+    readings = max(1, round(sensing.load_window_s / rig.dt))
+    return max(sensing.ft.noise_force_n) / readings ** 0.5
 
 
 def run_hold_checks(names: Sequence[str]) -> Iterator[HoldCheckResult]:
@@ -173,7 +186,7 @@ def require_hold(obj: ObjectSpec) -> HoldCheckResult | None:
             f"the robot cannot hold it: moves {max(result.rest_position_error_mm, result.moving_position_error_mm):.2f} mm "
             f"/ {max(result.rest_angle_error_deg, result.moving_angle_error_deg):.2f}° in the hand (limits "
             f"{HoldCheckResult.POSITION_LIMIT_MM:g} mm, {HoldCheckResult.ANGLE_LIMIT_DEG:g}°), wrist load "
-            f"{result.load_vs_weight_pct:.1f} % of its weight (limit ±{HoldCheckResult.LOAD_LIMIT_PCT:g} %); "
+            f"{result.load_vs_weight_pct:.1f} % of its weight (limit ±{result.load_limit_pct:.1f} %); "
             "see `handover-sim objects --check`", file=obj.file, entry=obj.name)
     return result
 

@@ -14,12 +14,12 @@ TRIAL = ["trial", "--object", "toothbrush", "--participant", "X01", "--populatio
 @pytest.fixture
 def no_trial(monkeypatch):
     """Fail the test if a trial starts."""
-    from handover_sim.trial import loop
+    from handover_sim.trial import run
 
     def refuse(*args, **kwargs):
         raise AssertionError("a trial ran")
 
-    monkeypatch.setattr(loop, "run_trial", refuse)
+    monkeypatch.setattr(run, "run_trial", refuse)
 
 
 def _exit_code(argv) -> int:
@@ -84,7 +84,8 @@ def test_run_protocol_checks_its_arguments_before_the_run_folder(tmp_path):
 
 
 def _damage(path, how: str) -> None:
-    good = pd.DataFrame({"trial_id": ["a"], "participant": ["X01"], "method": ["force_thr"], "outcome": ["success"]})
+    good = pd.DataFrame({"trial_id": ["a"], "plan_index": [0], "participant": ["X01"], "method": ["force_thr"],
+                         "outcome": ["success"]})
     if how == "truncated":
         good.to_parquet(path)
         path.write_bytes(path.read_bytes()[:40])
