@@ -37,6 +37,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "(pip install -e '.[cluster]')")
     parser.add_argument("--address", default=None, metavar="ADDR",
                         help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="set",
+                        help="override one value of the experiment file before it is validated (repeatable; "
+                             "VALUE is TOML), e.g. --set robot.gripper_latency_s=0.3, "
+                             "--set policy.force_thr.release_force_n=2.0, --set sensing.ft.bias_n=[0,0,0.5], "
+                             "--set pairing=independent")
     parser.add_argument("--no-report", action="store_true", help="do not print the report at the end")
     add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
@@ -53,18 +58,22 @@ def _exit_now_if_cli(code: int) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from handover_sim.experiment.overrides import parse_set
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.runner import run_protocol
 
     use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
+    overrides = parse_set(args.set)
     try:
         table = run_protocol(args.experiment, args.out, workers=args.workers, resume=args.resume,
-                             record=args.record, limit=args.limit, executor=args.executor, address=args.address)
+                             record=args.record, limit=args.limit, executor=args.executor, address=args.address,
+                             overrides=overrides)
     except KeyboardInterrupt:
         again = ["handover-sim", "protocol", args.experiment, "--out", args.out, "--workers", str(args.workers),
                  "--record", args.record, *(["--limit", str(args.limit)] if args.limit is not None else []),
                  *(["--executor", "ray"] if args.executor == "ray" else []),
-                 *(["--address", args.address] if args.address else []), "--resume"]
+                 *(["--address", args.address] if args.address else []),
+                 *(a for item in args.set for a in ("--set", item)), "--resume"]
         again = shlex.join(again)
         print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
               f"continue with: {again}", file=sys.stderr)

@@ -5,7 +5,10 @@ object meets exactly `participants_per_object` participants; every participant r
 every method on their objects, in method blocks; object and method order randomised.
 One master seed determines the design; each trial's seed comes from
 `np.random.SeedSequence(master_seed, spawn_key=…)` keyed by the trial's identity, so a
-result never depends on worker count or execution order.
+result never depends on worker count or execution order. With `pairing = "common"`
+the key is participant × object only: every method meets the same human draw, robot
+start pose and sensor noise (the trial spawns its robot, sensing and human streams from
+that seed); with "independent" the method is part of the key.
 
     experiment ─ plan() ─► [TrialSpec …] ─ ContentResolver ─► [TrialJob …] ─► executor
 
@@ -16,8 +19,9 @@ puts the frozen content into every job; workers read no content file.
 
 from __future__ import annotations
 
+import json
 import zlib
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -75,10 +79,13 @@ def assign_objects(
     raise ConfigError("no assignment without repeated objects found", file=file, field="objects_per_participant")
 
 
-def trial_seed(master_seed: int, participant: str, object_name: str, method: str) -> int:
-    """The trial's seed, from its identity alone."""
-    sequence = np.random.SeedSequence(
-        master_seed, spawn_key=(_TRIAL_TAG, stable_id(participant), stable_id(object_name), stable_id(method)))
+def trial_seed(master_seed: int, participant: str, object_name: str, method: str | None) -> int:
+    """The trial's seed, from its identity alone; `method` None: the seed every method
+    shares for this participant × object (paired trials)."""
+    key = (_TRIAL_TAG, stable_id(participant), stable_id(object_name))
+    if method is not None:
+        key += (stable_id(method),)
+    sequence = np.random.SeedSequence(master_seed, spawn_key=key)
     return int(sequence.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
@@ -106,9 +113,13 @@ def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[T
                     method=names.at(method),
                     session_order=order,
                     plan_index=len(specs),
-                    seed=trial_seed(config.master_seed, participant, obj, method),
+                    seed=trial_seed(config.master_seed, participant, obj,
+                                    None if config.pairing == "common" else method),
                     behaviour=config.behaviour,
                     settings=config.trial,
+                    robot=config.robot,
+                    sensing=config.sensing,
+                    policy=dict(config.policy.get(method, {})),
                 ))
                 order += 1
     return specs
@@ -122,7 +133,7 @@ class ContentResolver:
         self.behaviours = behaviours if behaviours is not None else load_behaviours()
         self._objects: dict[str, ObjectSpec] = {}
         self._populations: dict[str, dict[str, ParticipantProfile]] = {}
-        self._policies: dict[str, tuple[type[Policy], Any]] = {}
+        self._policies: dict[tuple[str, str], tuple[type[Policy], Any]] = {}
 
     def object(self, name: str) -> ObjectSpec:
         if name not in self._objects:
@@ -138,13 +149,15 @@ class ContentResolver:
                               f"valid: {sorted(people)}", file=participants_file(population), field="participant")
         return people[participant]
 
-    def policy(self, method: str) -> tuple[type[Policy], Any]:
-        if method not in self._policies:
-            self._policies[method] = load_policy_config(method)
-        return self._policies[method]
+    def policy(self, method: str, overrides: Mapping[str, Any] | None = None) -> tuple[type[Policy], Any]:
+        """The method's class and config, its policy file's table with `overrides` merged."""
+        key = (method, json.dumps(overrides or {}, sort_keys=True))
+        if key not in self._policies:
+            self._policies[key] = load_policy_config(method, overrides)
+        return self._policies[key]
 
     def job(self, spec: TrialSpec) -> TrialJob:
-        policy_class, policy_config = self.policy(spec.method)
+        policy_class, policy_config = self.policy(spec.method, spec.policy)
         return TrialJob(spec=spec, object=self.object(spec.object),
                         participant=self.participant(spec.participant, spec.population),
                         behaviours=self.behaviours, policy_class=policy_class, policy_config=policy_config)

@@ -7,15 +7,24 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, Mapping
 
 from handover_sim import paths
 from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
+from handover_sim.experiment.overrides import apply_overrides
 from handover_sim.robot.scene import grasp_rotations
+from handover_sim.robot.settings import RobotSettings
 from handover_sim.robot.start_pose import StartPoseRange, unreachable_points
+from handover_sim.sensing.config import SensingConfig, sensing_from_table
+
+#: How the trials of different methods share their random draws: "common" — for a
+#: participant × object every method meets the same human draw (behaviour plan and
+#: every drawn parameter), robot start pose and sensor noise (paired comparisons);
+#: "independent" — each trial's seed includes its method (the paper protocol's plan).
+Pairing = Literal["common", "independent"]
 
 @dataclass(frozen=True, kw_only=True)
 class TrialSettings:
@@ -25,20 +34,19 @@ class TrialSettings:
     max_duration_s: float = 45.0
     #: Simulated time after the release before the outcome is judged (s); DESIGN: 1 s.
     settle_after_release_s: float = 1.0
-    #: Robot start-pose box (TCP, robot base frame).
+    #: Robot start-pose box (TCP, robot base frame). (The operational box is a robot
+    #: setting: `[robot] workspace_half_extent_m`.)
     start_pose: StartPoseRange = field(default_factory=StartPoseRange)
-    #: The robot's operational range: r_d is kept in this box around the start-pose
-    #: centre (half extents, m). The paper guided participants back by voice when
-    #: their hand left the robot's operational range; the robot itself never leaves it.
-    workspace_half_extent_m: tuple[float, float, float] = (0.15, 0.20, 0.15)
 
     def __post_init__(self) -> None:
-        if len(self.workspace_half_extent_m) != 3 or not all(h > 0 for h in self.workspace_half_extent_m):
-            raise ConfigError("needs 3 positive half extents (m)", field="workspace_half_extent_m")
         for name in ("max_duration_s", "settle_after_release_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"must be a positive number of seconds, got {value!r}", field=name)
+
+
+#: TrialSpec fields that are settings, not columns (the row's `settings` JSON holds them).
+_NOT_COLUMNS = ("settings", "robot", "sensing", "policy")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,10 +69,14 @@ class TrialSpec:
     #: Force one behaviour for the whole trial (testing); None = the profile's mix.
     behaviour: str | None = None
     settings: TrialSettings = field(default_factory=TrialSettings)
+    robot: RobotSettings = field(default_factory=RobotSettings)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    #: Overrides of the method's policy file (`[policy.<method>]`), merged before it is built.
+    policy: Mapping[str, Any] = field(default_factory=dict)
 
     def to_row(self) -> dict[str, Any]:
         """Flat columns for the results table."""
-        row = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "settings"}
+        row = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _NOT_COLUMNS}
         row["behaviour_override"] = row.pop("behaviour")
         return row
 
@@ -86,6 +98,14 @@ class ExperimentConfig:
     master_seed: int
     behaviour: str | None = None
     trial: TrialSettings = field(default_factory=TrialSettings)
+    #: `[robot]`: gripper latency, wrist reach, operational box.
+    robot: RobotSettings = field(default_factory=RobotSettings)
+    #: `[sensing]`: F/T noise and faults, observer gain, camera.
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    #: `[policy.<method>]`: overrides of each method's policy file, by method as written.
+    policy: Mapping[str, Any] = field(default_factory=dict)
+    #: Default "common" (paired trials); experiments/paper.toml keeps "independent".
+    pairing: Pairing = "common"
     #: The file it was loaded from (for error messages and the run folder).
     source: str | None = None
 
@@ -128,19 +148,69 @@ def _all_or_names(data: dict[str, Any], key: str, *, file: Path) -> None:
         raise ConfigError(f'must be "all" or a list of names, got {value!r}', file=file, field=key)
 
 
-def load_experiment(name_or_path: str | Path) -> ExperimentConfig:
-    """Parse and validate an experiment file (names resolved later by `resolve_names`)."""
+def load_experiment(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None) -> ExperimentConfig:
+    """Parse and validate an experiment file (names resolved later by `resolve_names`),
+    with `overrides` (dotted keys, `--set KEY=VALUE`) applied onto its table first; an
+    error in an overridden value is located as ``--set KEY``."""
     file = experiment_path(name_or_path)
     if not file.is_file():
         known = ", ".join(sorted(p.stem for p in paths.EXPERIMENTS.glob("*.toml")))
         what = "is not a file" if file.exists() else "experiment file not found"
         raise ConfigError(f"{what} (known experiments: {known})", file=file)
-    data = read_toml(file)
-    if "source" in data:
-        raise ConfigError("unknown field; the file's own path is recorded by itself", file=file, field="source")
-    for key in ("participants", "objects"):
-        _all_or_names(data, key, file=file)
-    return build_config(ExperimentConfig, {**data, "source": str(file)}, file=file)
+    return experiment_from_table(read_toml(file), file, overrides)
+
+
+def at_override(err: ConfigError, overrides: Mapping[str, Any] | None) -> ConfigError:
+    """`err` located as ``--set KEY`` when its field is (in) an overridden key."""
+    field_name = err.field or ""
+    for key in overrides or ():
+        if field_name and (field_name == key or field_name.startswith(key + ".") or key.startswith(field_name + ".")):
+            return ConfigError(err.message, entry=err.entry, field=f"--set {key}")
+    return err
+
+
+def experiment_from_table(table: Mapping[str, Any], file: str | Path,
+                          overrides: Mapping[str, Any] | None = None) -> ExperimentConfig:
+    """An experiment from its TOML table as if read from `file` (relative paths in it
+    are found from that file's folder), `overrides` applied first."""
+    file = Path(file)
+    try:
+        data = apply_overrides(table, overrides or {}, file=str(file))
+        if "source" in data:
+            raise ConfigError("unknown field; the file's own path is recorded by itself", file=file, field="source")
+        for key in ("participants", "objects"):
+            _all_or_names(data, key, file=file)
+        trial = data.get("trial")
+        if isinstance(trial, Mapping) and "workspace_half_extent_m" in trial:
+            raise ConfigError("has moved: the operational box is a robot setting; write it as [robot] "
+                              "workspace_half_extent_m", file=file, field="trial.workspace_half_extent_m")
+        sensing = sensing_from_table(data.pop("sensing", {}), file=file)
+        policy = data.pop("policy", {})
+        config = build_config(ExperimentConfig, {**data, "source": str(file)}, file=file)
+        config = replace(config, sensing=sensing, policy=_policy_overrides(policy, config, file=file))
+    except ConfigError as err:
+        raise at_override(err, overrides) from None
+    return config
+
+
+def _policy_overrides(policy: Any, config: ExperimentConfig, *, file: Path) -> dict[str, dict[str, Any]]:
+    """`[policy.<method>]` tables: each for a method the experiment runs, validated by
+    building that method's policy config with it."""
+    from handover_sim.policy.loading import load_policy_config
+
+    if not isinstance(policy, Mapping):
+        raise ConfigError(f"expected [policy.<method>] tables, got {policy!r}", file=file, field="policy")
+    out = {}
+    for method, table in policy.items():
+        if method not in config.methods:
+            raise ConfigError(f"sets method {method!r}, which this experiment does not run; it runs: "
+                              f"{', '.join(config.methods)}", file=file, field=f"policy.{method}")
+        if not isinstance(table, Mapping):
+            raise ConfigError(f"expected a table of {method}'s policy fields, got {table!r}", file=file,
+                              field=f"policy.{method}")
+        load_policy_config(locate(method, str(file)), table, override_file=file, override_prefix=f"policy.{method}")
+        out[method] = dict(table)
+    return out
 
 
 def _is_path(text: str) -> bool:
@@ -196,8 +266,11 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
             raise ConfigError(str(err), file=file, field="objects") from None
     for method in config.methods:
         try:
-            load_policy(located[method])
+            load_policy(located[method], config.policy.get(method), override_file=file,
+                        override_prefix=f"policy.{method}")
         except ConfigError as err:
+            if (err.field or "").startswith("policy."):
+                raise
             raise ConfigError(str(err), file=file, field="methods") from None
     if config.behaviour is not None and config.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{config.behaviour}'; known: {', '.join(OVERRIDES)}",

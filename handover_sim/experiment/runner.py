@@ -20,6 +20,7 @@ from handover_sim.experiment.plan import plan_jobs
 from handover_sim.experiment.protocol import load_experiment, resolve_names
 from handover_sim.experiment.store import RunFolder
 from handover_sim.objects.hold_check import check_user_objects
+from handover_sim.trial.fingerprint import describe_mismatch, job_fingerprints
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.run import run_trial_row
 
@@ -34,10 +35,20 @@ def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
     return run_trial_row(job, recordings_dir=None if recordings is None else Path(recordings), record=record)
 
 
+def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
+    """trial id → (its job's fingerprint, a function naming what differs from a stored
+    row's per-component fingerprints), for the resume check of `RunFolder.begin`."""
+    out = {}
+    for job in jobs:
+        fingerprint, _ = job_fingerprints(job)
+        out[job.trial_id] = (fingerprint, lambda stored, job=job: describe_mismatch(job, stored))
+    return out
+
+
 def run_protocol(
     experiment: str | Path, out: str | Path, *, workers: int = 2, resume: bool = False,
     record: RecordMode = "failed", progress: bool = True, limit: int | None = None,
-    executor: Executor | str = "local", address: str | None = None,
+    executor: Executor | str = "local", address: str | None = None, overrides: dict[str, Any] | None = None,
 ) -> pd.DataFrame:
     """Run (or resume) an experiment into a run folder; returns the results table.
 
@@ -49,7 +60,7 @@ def run_protocol(
                             (workers < 1, "--workers", f"must be ≥ 1, got {workers}")):
         if bad:
             raise ConfigError(text, field=flag)
-    config = load_experiment(experiment)
+    config = load_experiment(experiment, overrides)
     names = resolve_names(config)
     check_user_objects(names.at(name) for name in names.objects)  # robot hold check, cached
     if isinstance(executor, str):
@@ -60,7 +71,8 @@ def run_protocol(
     folder = RunFolder(out)
     resolved = config.to_dict() | {"resolved_participants": list(names.participants),
                                    "resolved_objects": list(names.objects), "trials": len(jobs)}
-    done = folder.begin(resolved, [job.spec for job in jobs], resume=resume, command=sys.argv)
+    done = folder.begin(resolved, [job.spec for job in jobs], resume=resume, command=sys.argv,
+                        fingerprints=planned_fingerprints(jobs) if resume else None)
     if limit is not None:
         jobs = jobs[:limit]
     todo = [job for job in jobs if job.trial_id not in done]

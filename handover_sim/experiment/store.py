@@ -26,7 +26,7 @@ import time
 import weakref
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import pandas as pd
 import pyarrow as pa
@@ -229,10 +229,14 @@ class RunFolder:
             raise ConfigError(f"output folder is not writable: {err.strerror}", file=d) from None
 
     def begin(self, experiment: dict[str, Any], specs: Sequence[Any], *, resume: bool,
-              command: list[str]) -> set[str]:
+              command: list[str], fingerprints: Mapping[str, tuple[str, Callable[[Any], str]]] | None = None,
+              ) -> set[str]:
         """Prepare the folder for `experiment` (its resolved definition) and the full plan
         `specs`; on resume, check that the folder's definition AND its stored rows belong
-        to this experiment. Writes the metadata; returns the ids of the stored trials."""
+        to this experiment, and (with `fingerprints`: trial id → the planned job's
+        fingerprint and a function naming what differs from a row's per-component
+        fingerprints) that every stored row ran with the content this plan would run.
+        Writes the metadata; returns the ids of the stored trials."""
         self.prepare(resume=resume)
         experiment = jsonable(experiment)
         fingerprint = experiment_fingerprint(experiment)
@@ -242,24 +246,27 @@ class RunFolder:
             if previous is not None and strip(previous) != strip(experiment):
                 raise ConfigError("the experiment differs from the one this folder was started with; resume with "
                                   "the same experiment file or choose another --out", file=self.directory)
-            self._check_rows(specs, fingerprint)
+            self._check_rows(specs, fingerprint, fingerprints or {})
         self.write_metadata(experiment | {"fingerprint": fingerprint}, command)
         self.fingerprint = fingerprint
         return self.done_ids()
 
-    def _check_rows(self, specs: Sequence[Any], fingerprint: str) -> None:
+    def _check_rows(self, specs: Sequence[Any], fingerprint: str,
+                    content: Mapping[str, tuple[str, Callable[[Any], str]]]) -> None:
         planned = {s.trial_id: s.to_row() for s in specs}
         hint = "resume with the experiment this folder was started with, or choose another --out"
         for path in self.part_files():
             part = _open_part(path)
             try:
                 stored = (part.schema_arrow.metadata or {}).get(FINGERPRINT_KEY)
+                names = set(part.schema_arrow.names)
             finally:
                 part.close()
             if stored is not None and stored.decode() != fingerprint:
                 raise ConfigError(f"holds trials of another experiment definition (fingerprint {stored.decode()}, "
                                   f"this experiment is {fingerprint}); {hint}", file=path)
-            for row in _read_part(path, ["trial_id", *IDENTITY_COLUMNS]).to_pylist():
+            extra = [c for c in ("fingerprint", "fingerprints") if content and c in names]
+            for row in _read_part(path, ["trial_id", *IDENTITY_COLUMNS, *extra]).to_pylist():
                 plan_row = planned.get(row["trial_id"])
                 if plan_row is None:
                     raise ConfigError(f"holds trial '{row['trial_id']}' (experiment '{row.get('experiment')}'), "
@@ -269,6 +276,13 @@ class RunFolder:
                         raise ConfigError(f"holds trial '{row['trial_id']}' with {column} = {row[column]!r}, "
                                           f"this experiment plans {column} = {plan_row[column]!r}; {hint}",
                                           file=path)
+                planned_content = content.get(row["trial_id"])
+                if planned_content is not None and row.get("fingerprint") not in (None, planned_content[0]):
+                    stored_parts = json.loads(row["fingerprints"]) if row.get("fingerprints") else None
+                    raise ConfigError(
+                        f"holds trial '{row['trial_id']}' run with other content than this run would use: "
+                        f"{planned_content[1](stored_parts)} changed since; a run must not mix trials of different "
+                        f"content — restore it, or start a new run with another --out", file=path)
 
     def write_metadata(self, experiment: dict[str, Any], command: list[str]) -> None:
         write_json(self.directory / EXPERIMENT_FILE, experiment)

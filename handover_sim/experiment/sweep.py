@@ -51,8 +51,8 @@ from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.overrides import apply_overrides
 from handover_sim.experiment.plan import plan
-from handover_sim.experiment.protocol import (ExperimentConfig, TrialSpec, experiment_path, load_experiment,
-                                              resolve_names)
+from handover_sim.experiment.protocol import ExperimentConfig, TrialSpec, experiment_path, resolve_names
+from handover_sim.experiment.protocol import experiment_from_table as table_experiment
 from handover_sim.experiment.sweep_cohort import check_unchanged, draw_cohort
 from handover_sim.experiment.toml_text import dumps
 
@@ -276,17 +276,16 @@ def expand(sweep: SweepConfig) -> list[Point]:
 # ----------------------------------------------------------------- building points
 
 
-def experiment_from_table(table: Mapping[str, Any], file: str | Path) -> ExperimentConfig:
-    """An experiment from its TOML table, validated as if read from `file`.
-
-    SEAM for the merge: today the only experiment loader reads a file, so the table is
-    written to `file` and loaded from there (the file is also the point's record). Once
-    the loader accepts a table (with overrides), call it here instead.
-    """
+def experiment_from_table(table: Mapping[str, Any], file: str | Path, *,
+                          source: str | Path | None = None) -> ExperimentConfig:
+    """A point's experiment from its TOML table: the table is written to `file` (the
+    point's record, rerunnable with `handover-sim protocol FILE`) and validated by the
+    experiment loader as if read from `source` (the base experiment file, default
+    `file`), so relative paths in it are found from that file's folder."""
     file = Path(file)
     file.parent.mkdir(parents=True, exist_ok=True)
     file.write_text(dumps(table), encoding="utf-8")
-    return load_experiment(file)
+    return table_experiment(table, source or file)
 
 
 def _prepare_point(sweep: SweepConfig, base: dict[str, Any], point: Point, directory: Path, resume: bool) -> tuple[
@@ -303,7 +302,7 @@ def _prepare_point(sweep: SweepConfig, base: dict[str, Any], point: Point, direc
         table["population"] = str(cohort)
     experiment_file = directory / "points" / f"{point.id}.toml"
     check_unchanged(experiment_file, dumps(table), resume=resume)
-    config = experiment_from_table(table, experiment_file)
+    config = experiment_from_table(table, experiment_file, source=sweep.experiment)
     specs = plan(config, resolve_names(config))
     return config, specs[: sweep.limit] if sweep.limit else specs, experiment_file, cohort
 

@@ -7,13 +7,18 @@
 - a path to a TOML file, e.g. ``"my_params.toml"``, whose ``method`` key is a registered
   name or ``module:Class`` and whose other keys are that class's config fields;
 - ``"package.module:Class"``, a ``Policy`` subclass built with its default config.
+
+``overrides`` (an experiment's ``[policy.<method>]`` table or ``--set policy.<method>.*``)
+are merged onto the policy file's table (sub-tables key by key) before the config is
+built, so an override is validated like a line of the file; an error in an override
+names where the override was written (``override_file``, ``policy.<method>.<field>``).
 """
 
 from __future__ import annotations
 
 import importlib
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from handover_sim.errors import ConfigError
 from handover_sim.paths import policy_file
@@ -21,29 +26,50 @@ from handover_sim.policy import registry
 from handover_sim.policy.interface import Policy
 from handover_sim.config import build_config, read_toml
 
-__all__ = ["load_policy", "load_policy_config", "resolve_method"]
+__all__ = ["load_policy", "load_policy_config", "merge_tables", "policy_source", "resolve_method"]
 
 
-def load_policy(name_or_path: str | Path) -> Policy:
+def load_policy(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None, *,
+                override_file: str | Path | None = None, override_prefix: str | None = None) -> Policy:
     """A ready policy instance (see module docstring for what may be given)."""
-    policy_class, config = load_policy_config(name_or_path)
+    policy_class, config = load_policy_config(name_or_path, overrides, override_file=override_file,
+                                              override_prefix=override_prefix)
     return policy_class(config)
 
 
-def load_policy_config(name_or_path: str | Path) -> tuple[type[Policy], Any]:
-    """(policy class, its config) without instantiating the policy."""
+def policy_source(name_or_path: str | Path) -> str:
+    """The file a policy's parameters are read from, or the name when none is."""
+    spec = str(name_or_path)
+    if isinstance(name_or_path, Path) or spec.endswith(".toml") or Path(spec).is_file():
+        return spec
+    if ":" not in spec and spec in registry.names() and policy_file(spec).is_file():
+        return str(policy_file(spec))
+    return spec
+
+
+def load_policy_config(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None, *,
+                       override_file: str | Path | None = None,
+                       override_prefix: str | None = None) -> tuple[type[Policy], Any]:
+    """(policy class, its config) without instantiating the policy; `overrides` merged
+    onto the file's table first (see the module docstring)."""
     spec = str(name_or_path)
     path = Path(spec)
+    prefix = override_prefix or f"policy.{spec}"
+    overrides = dict(overrides or {})
+    if "method" in overrides:
+        raise ConfigError("cannot be overridden; name another method in the experiment's methods instead",
+                          file=override_file, field=f"{prefix}.method")
     if isinstance(name_or_path, Path) or spec.endswith(".toml") or path.is_file():
-        return _from_file(path)
+        return _from_file(path, overrides, override_file, prefix)
     if ":" in spec:
         cls = resolve_method(spec)
-        return cls, cls.config_class()
-    cls = registry.get(spec)  # unknown names raise here, listing the registered ones
-    path = policy_file(spec)
-    if not path.is_file():  # a policy registered in code without a parameter file
-        return cls, cls.config_class()
-    return _from_file(path)
+    else:
+        cls = registry.get(spec)  # unknown names raise here, listing the registered ones
+        path = policy_file(spec)
+        if path.is_file():
+            return _from_file(path, overrides, override_file, prefix)
+    # A policy without a parameter file: its default config (plus any overrides).
+    return cls, _build(cls, {}, overrides, file=None, entry=spec, override_file=override_file, prefix=prefix)
 
 
 def resolve_method(method: str, *, file: str | Path | None = None) -> type[Policy]:
@@ -63,7 +89,33 @@ def resolve_method(method: str, *, file: str | Path | None = None) -> type[Polic
     return cls
 
 
-def _from_file(path: Path) -> tuple[type[Policy], Any]:
+def merge_tables(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+    """`top` merged onto `base`: sub-tables key by key, other values replaced."""
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merge_tables(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _build(cls: type[Policy], data: dict[str, Any], overrides: Mapping[str, Any], *, file, entry,
+           override_file, prefix: str) -> Any:
+    if not overrides:
+        return build_config(cls.config_class, data, file=file, entry=entry)
+    try:
+        return build_config(cls.config_class, merge_tables(data, overrides), file=file, entry=entry)
+    except ConfigError as err:
+        top = (err.field or "").split(".")[0]
+        if top in overrides:  # the bad value came from the override: say where it was written
+            raise ConfigError(err.message, file=override_file, entry=err.entry,
+                              field=f"{prefix}.{err.field}") from None
+        raise
+
+
+def _from_file(path: Path, overrides: Mapping[str, Any] | None = None, override_file=None,
+               prefix: str = "") -> tuple[type[Policy], Any]:
     data = read_toml(path)
     method = data.pop("method", None)
     if not isinstance(method, str):
@@ -73,4 +125,5 @@ def _from_file(path: Path) -> tuple[type[Policy], Any]:
             field="method",
         )
     cls = resolve_method(method, file=path)
-    return cls, build_config(cls.config_class, data, file=path, entry=method)
+    return cls, _build(cls, data, overrides or {}, file=path, entry=method, override_file=override_file,
+                       prefix=prefix or f"policy.{path}")

@@ -115,6 +115,11 @@ class CartesianController:
         )
 
 
+#: The Franka Hand's release command latency (s): see `Gripper` for the measurements
+#: behind it. An experiment file's `[robot] gripper_latency_s` (RobotSettings) sets it.
+GRIPPER_LATENCY_S = 0.75
+
+
 class Gripper:
     """Franka Hand commands: close at constant speed until the 70 N force limit
     holds the object, open at constant speed.
@@ -132,7 +137,9 @@ class Gripper:
     """
 
     def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05,
-                 release_latency_s: float = 0.75) -> None:
+                 release_latency_s: float = GRIPPER_LATENCY_S) -> None:
+        if not (math.isfinite(release_latency_s) and release_latency_s >= 0):
+            raise ValueError(f"release_latency_s must be a finite number ≥ 0, got {release_latency_s!r}")
         self.index = index
         self.dt = float(model.opt.timestep)
         self.speed = speed_mps

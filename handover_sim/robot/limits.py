@@ -3,10 +3,10 @@
 Both act on the reference r_d a policy asks for, in this order:
 
 1. the operational box: r_d is clipped into a box around the start-pose centre (the
-   experiment's `workspace_half_extent_m`). The paper guided participants back by voice
+   experiment's `[robot] workspace_half_extent_m`, default `WORKSPACE_HALF_EXTENT_M`). The paper guided participants back by voice
    when their hand left the robot's operational range; the robot itself never leaves it;
 2. the wrist reach: r_d is pulled in towards the shoulder so the wrist (joint 7,
-   `WRIST_BODY`) stays within `WRIST_REACH_M` of the shoulder (joint 2, `SHOULDER_BODY`).
+   `WRIST_BODY`) stays within `[robot] wrist_reach_m` (default `WRIST_REACH_M`) of the shoulder (joint 2, `SHOULDER_BODY`).
    The orientation is held during a handover, so the wrist's offset from the TCP is
    constant; it is measured once the object is grasped.
 """
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-__all__ = ["SHOULDER_BODY", "WRIST_BODY", "WRIST_REACH_M", "ReachLimits"]
+__all__ = ["SHOULDER_BODY", "WORKSPACE_HALF_EXTENT_M", "WRIST_BODY", "WRIST_REACH_M", "ReachLimits"]
 
 #: Farthest the wrist (joint 7, fr3_link7) may be taken from the shoulder (joint 2,
 #: fr3_link2) (m). Holding an object from above, the wrist sits 0.24 m over the TCP;
@@ -28,6 +28,11 @@ __all__ = ["SHOULDER_BODY", "WRIST_BODY", "WRIST_REACH_M", "ReachLimits"]
 #: keep the wrist within 0.56 m of the shoulder in the whole workspace box, so the
 #: limit never binds for them.
 WRIST_REACH_M = 0.75
+#: The robot's operational range: r_d is kept in this box around the start-pose centre
+#: (half extents x, y, z, m). The paper guided participants back by voice when their
+#: hand left the robot's operational range; the robot itself never leaves it. The
+#: extents are well beyond the start-pose box (±0.03, ±0.05, ±0.03 m), room to meet the hand.
+WORKSPACE_HALF_EXTENT_M = (0.15, 0.20, 0.15)
 #: The body at the shoulder joint (joint 2) and the one at the wrist (joint 7).
 SHOULDER_BODY = "fr3_link2"
 WRIST_BODY = "fr3_link7"
@@ -47,12 +52,12 @@ class ReachLimits:
 
     @classmethod
     def measure(cls, model: mujoco.MjModel, data: mujoco.MjData, tcp_m: np.ndarray, *, centre_m: np.ndarray,
-                half_extent_m: np.ndarray) -> "ReachLimits":
+                half_extent_m: np.ndarray, reach_m: float = WRIST_REACH_M) -> "ReachLimits":
         """The limits for the posture in ``data`` (TCP at ``tcp_m``) and a box around ``centre_m``."""
         centre, half = np.asarray(centre_m, dtype=float), np.asarray(half_extent_m, dtype=float)
         return cls(box_lo_m=centre - half, box_hi_m=centre + half,
                    shoulder_m=data.xpos[model.body(SHOULDER_BODY).id].copy(),
-                   wrist_from_tcp_m=data.xpos[model.body(WRIST_BODY).id] - tcp_m)
+                   wrist_from_tcp_m=data.xpos[model.body(WRIST_BODY).id] - tcp_m, reach_m=float(reach_m))
 
     def apply(self, reference_m: np.ndarray, out: np.ndarray) -> np.ndarray:
         """``reference_m`` clipped into the box, then pulled within reach, written to ``out``."""

@@ -25,6 +25,7 @@ from handover_sim.sensing.observation import Observation
 from handover_sim.robot.limits import ReachLimits
 from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
+from handover_sim.robot.settings import RobotSettings
 from handover_sim.sensing.camera import HandCamera
 from handover_sim.sensing.config import SensingConfig
 from handover_sim.sensing.ft import ForceTorqueSensor, LoadMeter
@@ -41,16 +42,19 @@ class RobotRig:
         *,
         controller: ControllerConfig | None = None,
         sensing: SensingConfig | None = None,
+        robot: RobotSettings | None = None,
         rng: np.random.Generator,
     ) -> None:
         self.model = model
         self.data = data
         self.index = RobotIndex.from_model(model)
         self.sensing = sensing or SensingConfig()
+        #: Gripper latency, wrist reach and operational box (`[robot]`).
+        self.settings = robot or RobotSettings()
         self.dt = float(model.opt.timestep)
         self.state = ArmState(model, data, self.index)
         self.controller = CartesianController(model, data, self.index, controller or ControllerConfig())
-        self.gripper = Gripper(model, self.index)
+        self.gripper = Gripper(model, self.index, release_latency_s=self.settings.gripper_latency_s)
         # Each sensor draws from its own child of the sensing generator, so a setting
         # of one sensor (a camera fault) never shifts another's noise draw.
         ft_rng, camera_rng = rng.spawn(2)
@@ -127,17 +131,20 @@ class RobotRig:
         self.end_step()
 
     def start_handover(self, *, part_centre_m: np.ndarray, hand_position_m: np.ndarray, box_centre_m: np.ndarray,
-                       box_half_extent_m: np.ndarray, time_s: float = 0.0) -> Observation:
+                       box_half_extent_m: np.ndarray | None = None, time_s: float = 0.0) -> Observation:
         """After the grasp and the load measurement: fix the handover offset and the
-        reach limits for this grasp, point the camera at the hand; the first observation.
+        reach limits for this grasp (the operational box around ``box_centre_m``, half
+        extents from the robot settings unless given), point the camera at the hand; the
+        first observation.
 
         The giver knows where on its object people take it: the vision reach brings that
         part (centre ``part_centre_m``, world) to the hand, so the offset is the TCP minus
         it (constant: the orientation is held).
         """
         self.handover_offset_m = self.state.position - np.asarray(part_centre_m, dtype=float)
+        half = self.settings.workspace_half_extent_m if box_half_extent_m is None else box_half_extent_m
         self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
-                                          half_extent_m=box_half_extent_m)
+                                          half_extent_m=half, reach_m=self.settings.wrist_reach_m)
         self.released = False
         self.ft.start_trial()
         self.camera.reset(time_s, hand_position_m)

@@ -12,21 +12,24 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Mapping
 
 from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.human.behaviours import BehaviourLibrary
 from handover_sim.human.population import ParticipantProfile
 from handover_sim.objects.catalog import ObjectSpec
 from handover_sim.policy.interface import Policy
+from handover_sim.robot.settings import RobotSettings
+from handover_sim.sensing.config import SensingConfig
 
 __all__ = ["TrialJob"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class TrialJob:
-    """One trial to run: its identity (`spec`, the results row's first columns) and the
-    resolved content it runs with."""
+    """One trial to run: its identity (`spec`, the results row's first columns, with
+    the trial, robot and sensing settings and the policy overrides) and the resolved
+    content it runs with (the policy config has the overrides merged)."""
 
     spec: TrialSpec
     object: ObjectSpec
@@ -62,6 +65,21 @@ class TrialJob:
     @property
     def settings(self) -> TrialSettings:
         return self.spec.settings
+
+    @property
+    def robot(self) -> RobotSettings:
+        """Gripper latency, wrist reach and operational box the rig runs with."""
+        return self.spec.robot
+
+    @property
+    def sensing(self) -> SensingConfig:
+        """F/T, observer and camera settings (noise and faults)."""
+        return self.spec.sensing
+
+    @property
+    def policy_overrides(self) -> Mapping[str, Any]:
+        """The `[policy.<method>]` overrides already merged into `policy_config`."""
+        return self.spec.policy
 
     @property
     def behaviour(self) -> str | None:

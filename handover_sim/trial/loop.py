@@ -36,7 +36,6 @@ from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.sensing.config import SensingConfig
 from handover_sim.trial.frame import GroundTruth, Recorder, RobotFrame, StepFrame, TrialInfo
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.outcome import OutcomeWatch
@@ -52,7 +51,7 @@ CHECK_EVERY = 50
 class Trial:
     """A built trial scene, run by `run`."""
 
-    def __init__(self, job: TrialJob, *, sensing: SensingConfig | None = None) -> None:
+    def __init__(self, job: TrialJob) -> None:
         if not isinstance(job, TrialJob):
             raise TypeError(f"Trial needs a TrialJob (see handover_sim.experiment.plan.resolve_job), "
                             f"got {type(job).__name__}")
@@ -71,8 +70,10 @@ class Trial:
         add_human_hand(scene, HandParams.from_profile(self.profile, handover_point))
         self.model = compile_spec(scene, label=f"trial {job.trial_id}")
         self.data = mujoco.MjData(self.model)
+        # The rig takes the job's robot settings (gripper latency, reach, operational
+        # box) and sensing (noise, faults, gains).
         self.rig = RobotRig(self.model, self.data, controller=self.policy.controller_config,
-                            sensing=sensing or SensingConfig(), rng=self.rng_sensing)
+                            sensing=job.sensing, robot=job.robot, rng=self.rng_sensing)
         self.hand = HumanHand(self.model, self.data)
         self.object_id = self.model.body(OBJECT_BODY).id
         self.object_geoms = self.hand.object_geoms(self.object_id)
@@ -116,8 +117,7 @@ class Trial:
                          object_pos_m=self.data.xpos[self.object_id].copy(), object_xmat=object_xmat.copy())
         self.observation = self.rig.start_handover(
             part_centre_m=self.data.xpos[self.object_id] + object_xmat @ part_centre,
-            hand_position_m=self.hand.palm_position(), box_centre_m=self.settings.start_pose.center_m,
-            box_half_extent_m=self.settings.workspace_half_extent_m, time_s=0.0)
+            hand_position_m=self.hand.palm_position(), box_centre_m=self.settings.start_pose.center_m, time_s=0.0)
         self.policy.reset(self.load_n, self.observation)
         self.sense = self.hand.sense(self.object_id, 0.0, object_geoms=self.object_geoms)
 

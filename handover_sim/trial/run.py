@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_sim.experiment.store import package_versions
+from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
@@ -37,4 +38,7 @@ def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: 
     row = job.spec.to_row() | result.to_row()
     row |= {"weight_class": job.object.weight_class, "object_mass_kg": job.object.mass_kg,
             "versions": json.dumps(package_versions(), sort_keys=True)}
+    fingerprint, parts = job_fingerprints(job)
+    row |= {"settings": json.dumps(settings_of(job), sort_keys=True), "fingerprint": fingerprint,
+            "fingerprints": json.dumps(parts, sort_keys=True)}
     return row
