@@ -1,7 +1,10 @@
 """The report of a run, built from its `trials.parquet` alone (a separate step from
-running): per-method success rates with 95 % confidence intervals across participants
-(t interval over per-participant rates, as the paper's figure), outcome counts,
-handover times, breakdowns by object, weight class and behaviour, and the failures.
+running): the run's non-default settings, per-method success rates with 95 %
+confidence intervals across participants (t interval over per-participant rates, as
+the paper's figure), for each pair of methods the paired difference in success rate
+(95 % t interval over per-participant differences) and an exact McNemar test on the
+discordant participant × object trials, outcome counts, handover times, breakdowns by
+object, weight class and behaviour, and the failures.
 """
 
 from __future__ import annotations
@@ -33,6 +36,60 @@ def t_interval(rates: np.ndarray, confidence: float = 0.95) -> tuple[float, floa
         return (mean, mean)
     half = float(stats.t.ppf(0.5 + confidence / 2, n - 1) * rates.std(ddof=1) / math.sqrt(n))
     return (max(0.0, mean - half), min(1.0, mean + half))
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            out |= _flat(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def run_settings(table: pd.DataFrame) -> list[dict[str, Any]] | None:
+    """The distinct non-default settings of the run's trials (dotted keys), each with
+    its trial count; one entry with no settings when every trial ran the defaults;
+    None for a table from before settings were recorded."""
+    if "settings" not in table:
+        return None
+    counts = table["settings"].fillna("{}").value_counts(sort=False)
+    return [{"settings": _flat(json.loads(text)), "trials": int(n)} for text, n in sorted(counts.items())]
+
+
+def paired_comparisons(valid: pd.DataFrame, methods: list[str], confidence: float = 0.95) -> list[dict[str, Any]]:
+    """For each pair of methods, over the participant × object cells both ran (no
+    simulation error in either): the difference in success rate (first − second), a
+    t interval over the per-participant differences of success rates, and an exact
+    McNemar test (two-sided binomial test of the discordant cells against 1/2)."""
+    success = valid.assign(ok=valid["outcome"] == "success").pivot_table(
+        index=["participant", "object"], columns="method", values="ok", aggfunc="first")
+    out = []
+    for i, first in enumerate(methods):
+        for second in methods[i + 1:]:
+            if first not in success or second not in success:
+                continue
+            both = success[[first, second]].dropna().astype(bool)
+            if not len(both):
+                continue
+            a, b = both[first], both[second]
+            per_participant = (a.astype(float) - b.astype(float)).groupby(level="participant").mean()
+            diffs = per_participant.to_numpy()
+            mean = float(diffs.mean())
+            if len(diffs) >= 2:
+                half = float(stats.t.ppf(0.5 + confidence / 2, len(diffs) - 1) * diffs.std(ddof=1)
+                             / math.sqrt(len(diffs)))
+                ci = [max(-1.0, mean - half), min(1.0, mean + half)]
+            else:
+                ci = [mean, mean]
+            only_first, only_second = int((a & ~b).sum()), int((~a & b).sum())
+            discordant = only_first + only_second
+            p = float(stats.binomtest(only_first, discordant, 0.5).pvalue) if discordant else 1.0
+            out.append({"methods": [first, second], "cells": int(len(both)), "participants": int(len(diffs)),
+                        "difference": mean, "ci95": ci, "only_first_success": only_first,
+                        "only_second_success": only_second, "mcnemar_p": p})
+    return out
 
 
 def _method_order(table: pd.DataFrame) -> list[str]:
@@ -73,8 +130,10 @@ def summarise(table: pd.DataFrame) -> dict[str, Any]:
             grouped = valid.groupby([key, "method"])["outcome"].apply(lambda s: float((s == "success").mean()))
             breakdown[key] = {str(k): {m: grouped[(k, m)] for m in methods if (k, m) in grouped}
                               for k in sorted(valid[key].astype(str).unique())}
+    paired = paired_comparisons(valid, list(methods)) if "object" in valid else []
     return {"trials": int(len(table)), "sim_errors": int((table["outcome"] == "sim_error").sum()),
-            "methods": methods, "breakdown": breakdown, "failures": _failures(table)}
+            "settings": run_settings(table), "methods": methods, "paired": paired, "breakdown": breakdown,
+            "failures": _failures(table)}
 
 
 #: Lateral observer force above which a push is called strong in explanations (N).
@@ -122,14 +181,28 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
     methods = summary["methods"]
     lines = [f"# {title}", "", f"{summary['trials']} trials"
              + (f", {summary['sim_errors']} simulation errors (excluded from rates)" if summary["sim_errors"] else ""),
-             "", "| method | success | 95 % CI (participants) | n | premature | no release | sim error | "
-             "handover time median (IQR) |", "|---|---|---|---|---|---|---|---|"]
+             ""]
+    lines += _settings_lines(summary)
+    lines += ["| method | success | 95 % CI (participants) | n | premature | no release | sim error | "
+              "handover time median (IQR) |", "|---|---|---|---|---|---|---|---|"]
     for name, m in methods.items():
         o, ht = m["outcomes"], m["handover_time_s"]
         lines.append(
             f"| {name} | {_fmt_pct(m['success_rate'])} | {_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])} | "
             f"{m['n']} | {o['premature_release']} | {o['no_release']} | {o['sim_error']} | "
             f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f}) |")
+    paired = summary.get("paired") or []
+    if paired:
+        pairing = summary.get("pairing")
+        lines += ["", "## Paired comparisons" + (f" (pairing: {pairing})" if pairing else ""), "",
+                  "Success-rate difference (first − second) over the participant × object cells both methods ran, "
+                  "95 % t interval over per-participant differences; exact McNemar test on the discordant cells.", "",
+                  "| methods | difference | 95 % CI | cells | only first succeeds | only second succeeds | "
+                  "McNemar p |", "|---|---|---|---|---|---|---|"]
+        for c in paired:
+            lines.append(f"| {c['methods'][0]} − {c['methods'][1]} | {100 * c['difference']:+.1f} pp | "
+                         f"{100 * c['ci95'][0]:+.1f} – {100 * c['ci95'][1]:+.1f} pp | {c['cells']} | "
+                         f"{c['only_first_success']} | {c['only_second_success']} | {c['mcnemar_p']:.3g} |")
     for key, label in (("weight_class", "weight class"), ("first_behaviour", "first behaviour"), ("object", "object")):
         table = summary["breakdown"].get(key)
         if not table:
@@ -148,6 +221,19 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
                 f"{_num(f.get('first_contact_time_s'))} | {_num(f.get('release_time_s'))} | "
                 f"{_num(f.get('peak_lateral_force_n'))} | {f['explanation']} |")
     return "\n".join(lines) + "\n"
+
+
+def _settings_lines(summary: dict[str, Any]) -> list[str]:
+    groups = summary.get("settings")
+    if groups is None:
+        return []
+    if all(not g["settings"] for g in groups):
+        return ["Settings: the defaults (no robot, sensing, policy or trial setting changed).", ""]
+    lines = ["## Settings (non-default)", ""]
+    for g in groups:
+        text = "; ".join(f"{k} = {json.dumps(v)}" for k, v in sorted(g["settings"].items())) or "the defaults"
+        lines.append(f"- {text}" + (f" ({g['trials']} trials)" if len(groups) > 1 else ""))
+    return lines + [""]
 
 
 def _num(x: Any) -> str:
@@ -208,8 +294,10 @@ def write_report(run_dir: str | Path) -> dict[str, Any]:
     summary = summarise(_read_trials(folder))
     try:
         experiment = folder.read_experiment() or {}
-    except ValueError:  # a damaged experiment.json: the report needs only its name
+    except (ValueError, ConfigError):  # a damaged experiment.json: the report needs only its name
         experiment = {}
+    if experiment.get("pairing"):
+        summary["pairing"] = experiment["pairing"]
     (folder.directory / REPORT_MD).write_text(markdown(summary, title=f"handover_sim: {experiment.get('name', folder.directory.name)}"))
     (folder.directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
     bar_chart(summary, folder.directory / REPORT_PNG)

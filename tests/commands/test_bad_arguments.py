@@ -14,12 +14,12 @@ TRIAL = ["trial", "--object", "toothbrush", "--participant", "X01", "--populatio
 @pytest.fixture
 def no_trial(monkeypatch):
     """Fail the test if a trial starts."""
-    from handover_sim.trial import loop
+    from handover_sim.trial import run
 
     def refuse(*args, **kwargs):
         raise AssertionError("a trial ran")
 
-    monkeypatch.setattr(loop, "run_trial", refuse)
+    monkeypatch.setattr(run, "run_trial", refuse)
 
 
 def _exit_code(argv) -> int:

@@ -68,3 +68,50 @@ def test_report_command_writes_files_and_json_keys(tmp_path, capsys):
 def test_report_on_missing_folder_is_a_clear_error(tmp_path, capsys):
     assert main(["report", str(tmp_path / "nope")]) == 2
     assert "run folder not found" in capsys.readouterr().err
+
+
+def test_paired_difference_ci_and_exact_mcnemar():
+    table = _table()
+    summary = summarise(table)
+    (pair,) = summary["paired"]
+    assert pair["methods"] == ["active_sensing", "force_thr"] and pair["cells"] == 40 and pair["participants"] == 4
+    wide = table.assign(ok=table["outcome"] == "success").pivot_table(
+        index=["participant", "object"], columns="method", values="ok", aggfunc="first")
+    a, f = wide["active_sensing"].astype(bool), wide["force_thr"].astype(bool)
+    b, c = int((a & ~f).sum()), int((~a & f).sum())
+    assert (pair["only_first_success"], pair["only_second_success"]) == (b, c)
+    assert pair["mcnemar_p"] == pytest.approx(stats.binomtest(b, b + c, 0.5).pvalue)
+    per_participant = (a.astype(float) - f.astype(float)).groupby(level="participant").mean().to_numpy()
+    assert pair["difference"] == pytest.approx(per_participant.mean())
+    ref = stats.t.interval(0.95, 3, loc=per_participant.mean(), scale=stats.sem(per_participant))
+    assert pair["ci95"] == pytest.approx([max(-1.0, ref[0]), min(1.0, ref[1])])
+
+
+def test_mcnemar_counts_only_discordant_cells_and_skips_sim_errors():
+    rows = []
+    # 6 cells: 3 where only A succeeds, 1 where only B does, 1 both, 1 with a sim error in B
+    for i, (a, b) in enumerate([("success", "no_release")] * 3 + [("no_release", "success"), ("success", "success"),
+                                                                    ("success", "sim_error")]):
+        for method, outcome in (("A", a), ("B", b)):
+            rows.append({"trial_id": f"P{i % 2}/o{i}/{method}", "plan_index": len(rows), "participant": f"P{i % 2}",
+                         "object": f"o{i}", "method": method, "outcome": outcome, "handover_time_s": 1.0})
+    (pair,) = summarise(pd.DataFrame(rows))["paired"]
+    assert pair["cells"] == 5 and (pair["only_first_success"], pair["only_second_success"]) == (3, 1)
+    assert pair["mcnemar_p"] == pytest.approx(0.625)  # two-sided exact: 2 · P(X ≥ 3 | n = 4, ½) = 10/16
+
+
+def test_report_shows_the_non_default_settings_at_the_top(tmp_path, capsys):
+    from handover_sim.experiment.report import markdown
+
+    table = _table()
+    plain = markdown(summarise(table))
+    assert "Settings" not in plain  # a table without the settings column (an older run)
+    table["settings"] = json.dumps({"robot": {"gripper_latency_s": 0.3}, "policy": {"force_thr": {"release_force_n": 2.0}}})
+    summary = summarise(table)
+    assert summary["settings"] == [{"settings": {"robot.gripper_latency_s": 0.3,
+                                                 "policy.force_thr.release_force_n": 2.0}, "trials": 80}]
+    text = markdown(summary)
+    assert text.index("robot.gripper_latency_s = 0.3") < text.index("| method |")
+    table["settings"] = "{}"
+    assert "the defaults" in markdown(summarise(table))
+    json.dumps(summary)  # the --json output

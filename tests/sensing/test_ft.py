@@ -3,6 +3,7 @@ drift (slope), dropout (frozen reading), latency (delayed reading), saturation
 (clipping); noise and dropouts on separate streams."""
 
 import math
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -253,7 +254,8 @@ def test_drift_on_sensor_z_makes_force_thr_release_before_any_touch():
     plain = Trial(job).run()
     assert plain.outcome == "success"
     assert plain.release_time_s >= plain.first_contact_time_s > 0.5
-    drifting = Trial(job, sensing=SensingConfig(ft=FTConfig(drift_n_per_s=(0.0, 0.0, 2.0)))).run()
+    drifting = Trial(resolve_job(replace(spec, sensing=SensingConfig(ft=FTConfig(drift_n_per_s=(0.0, 0.0, 2.0))))))
+    drifting = drifting.run()
     assert drifting.outcome == "premature_release"
     assert math.isnan(drifting.first_contact_time_s)
     # 1 N of drift after 0.5 s of the trial (the drift grows from the trial's start)
