@@ -229,14 +229,11 @@ class RunFolder:
             raise ConfigError(f"output folder is not writable: {err.strerror}", file=d) from None
 
     def begin(self, experiment: dict[str, Any], specs: Sequence[Any], *, resume: bool,
-              command: list[str], fingerprints: Mapping[str, tuple[str, Callable[[Any], str]]] | None = None,
-              ) -> set[str]:
+              command: list[str], fingerprints: Mapping[str, tuple[str, Callable]] | None = None) -> set[str]:
         """Prepare the folder for `experiment` (its resolved definition) and the full plan
         `specs`; on resume, check that the folder's definition AND its stored rows belong
-        to this experiment, and (with `fingerprints`: trial id → the planned job's
-        fingerprint and a function naming what differs from a row's per-component
-        fingerprints) that every stored row ran with the content this plan would run.
-        Writes the metadata; returns the ids of the stored trials."""
+        to this experiment and (`fingerprints`: trial id → planned fingerprint, what-differs
+        function) ran its content. Writes the metadata; returns the stored trials' ids."""
         self.prepare(resume=resume)
         experiment = jsonable(experiment)
         fingerprint = experiment_fingerprint(experiment)
@@ -251,8 +248,7 @@ class RunFolder:
         self.fingerprint = fingerprint
         return self.done_ids()
 
-    def _check_rows(self, specs: Sequence[Any], fingerprint: str,
-                    content: Mapping[str, tuple[str, Callable[[Any], str]]]) -> None:
+    def _check_rows(self, specs: Sequence[Any], fingerprint: str, content: Mapping[str, tuple[str, Callable]]) -> None:
         planned = {s.trial_id: s.to_row() for s in specs}
         hint = "resume with the experiment this folder was started with, or choose another --out"
         for path in self.part_files():
@@ -278,11 +274,9 @@ class RunFolder:
                                           file=path)
                 planned_content = content.get(row["trial_id"])
                 if planned_content is not None and row.get("fingerprint") not in (None, planned_content[0]):
-                    stored_parts = json.loads(row["fingerprints"]) if row.get("fingerprints") else None
-                    raise ConfigError(
-                        f"holds trial '{row['trial_id']}' run with other content than this run would use: "
-                        f"{planned_content[1](stored_parts)} changed since; a run must not mix trials of different "
-                        f"content — restore it, or start a new run with another --out", file=path)
+                    differs = planned_content[1](json.loads(row["fingerprints"]) if row.get("fingerprints") else None)
+                    raise ConfigError(f"holds trial '{row['trial_id']}' run with other content: {differs} changed "
+                                      "since; a run must not mix contents — restore it or choose another --out", file=path)
 
     def write_metadata(self, experiment: dict[str, Any], command: list[str]) -> None:
         write_json(self.directory / EXPERIMENT_FILE, experiment)
