@@ -45,6 +45,23 @@ def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
     return out
 
 
+def refuse_mixed_content(folder: RunFolder, jobs: list[TrialJob]) -> None:
+    """On resume (a sweep folder): every stored row with a fingerprint must have run
+    the content its planned job would run; otherwise a `ConfigError` naming what changed."""
+    import json
+
+    from handover_sim.experiment.store import _read_part
+
+    planned = planned_fingerprints(jobs)
+    for path in folder.part_files():
+        for row in _read_part(path, ["trial_id", "fingerprint", "fingerprints"]).to_pylist():
+            plan = planned.get(row["trial_id"])
+            if plan is not None and row.get("fingerprint") not in (None, plan[0]):
+                differs = plan[1](json.loads(row["fingerprints"]) if row.get("fingerprints") else None)
+                raise ConfigError(f"holds trial '{row['trial_id']}' run with other content: {differs} changed since; "
+                                  "a run must not mix contents — restore it or choose another --out", file=path)
+
+
 def run_protocol(
     experiment: str | Path, out: str | Path, *, workers: int = 2, resume: bool = False,
     record: RecordMode = "failed", progress: bool = True, limit: int | None = None,
@@ -111,4 +128,4 @@ def bench(args: Any) -> int:
     return 0
 
 
-__all__ = ["run_protocol"]
+__all__ = ["planned_fingerprints", "refuse_mixed_content", "run_protocol"]

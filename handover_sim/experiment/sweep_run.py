@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.executors import make_executor
 from handover_sim.experiment.plan import ContentResolver
-from handover_sim.experiment.runner import _run_one
+from handover_sim.experiment.runner import _run_one, refuse_mixed_content
 from handover_sim.experiment.store import RunFolder, write_json
 from handover_sim.trial.job import TrialJob
 from handover_sim.experiment.sweep import (SWEEP_FILE, PreparedPoint, SweepConfig, axis_column, load_sweep,
@@ -82,6 +82,9 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
                for p in prepared for s in p.specs}
     specs = [s for p in prepared for s in p.specs]
     done = folder.done_ids()
+    resolver = ContentResolver()  # each point's content resolved once per distinct name
+    if previous is not None and done:  # the stored rows must come from the content this sweep runs
+        refuse_mixed_content(folder, [resolver.job(s) for s in specs if s.trial_id in done])
     todo = [s for s in specs if s.trial_id not in done]
     recordings = None if record == "none" else str(folder.recordings)
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial", desc=sweep.name,
@@ -91,7 +94,6 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
         bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
         bar.update()
 
-    resolver = ContentResolver()  # each point's content resolved once per distinct name
     try:
         _run_rows([(resolver.job(s), recordings, record) for s in todo], folder, engine, columns, on_row)
     finally:

@@ -371,3 +371,24 @@ def test_the_documented_example_parses(tmp_path):
     assert [a.key for a in sweep.axes] == ["policy.force_thr.release_force_n", "cohort_seed",
                                            "population.lateral_push.force_n.centre.low"]
     assert len(expand(sweep)) == 2 * 3 * 2
+
+
+def test_resume_refuses_trials_run_with_an_edited_policy_file(tmp_path):
+    """The stored rows' fingerprints are checked on resume: a policy file the sweep's
+    experiment names by path, edited between two sessions, is named."""
+    import shutil
+
+    from handover_sim import paths
+
+    shutil.copy(paths.policy_file("force_thr"), tmp_path / "ft.toml")
+    (tmp_path / "tiny.toml").write_text(textwrap.dedent(TINY).replace('methods = ["active_sensing", "force_thr"]',
+                                                                      'methods = ["ft.toml"]'))
+    path = _sweep(tmp_path, 'limit = 1\n[[axis]]\nkey = "trial.max_duration_s"\nvalues = [3.0]\n')
+    out = tmp_path / "out"
+    table = run_sweep(path, out, workers=1, progress=False)
+    assert len(table) == 1 and json.loads(table["settings"][0]) == {"trial": {"max_duration_s": 3.0}}
+    policy = tmp_path / "ft.toml"
+    policy.write_text(policy.read_text().replace("contact_threshold_n = 0.5", "contact_threshold_n = 0.8"))
+    with pytest.raises(ConfigError, match="changed since") as err:
+        run_sweep(path, out, workers=1, resume=True, progress=False)
+    assert str(policy) in str(err.value)
