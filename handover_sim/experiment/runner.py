@@ -45,6 +45,22 @@ def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
     return out
 
 
+def _same_definition(folder: RunFolder, resolved: dict[str, Any]) -> None:
+    """On resume, name the keys of the experiment definition (settings included) that
+    differ from the folder's (`RunFolder.begin` refuses any difference)."""
+    from handover_sim.experiment.store import jsonable
+
+    previous, now = folder.read_experiment(), jsonable(resolved)
+    if not previous:
+        return
+    changed = sorted(k for k in set(previous) | set(now)
+                     if k not in ("trials", "fingerprint") and previous.get(k) != now.get(k))
+    if changed:
+        raise ConfigError(f"the experiment differs in {', '.join(changed)} from the one this folder was started "
+                          "with; resume with the same experiment file and --set options, or choose another --out",
+                          file=folder.directory)
+
+
 def refuse_mixed_content(folder: RunFolder, jobs: list[TrialJob]) -> None:
     """On resume (a sweep folder): every stored row with a fingerprint must have run
     the content its planned job would run; otherwise a `ConfigError` naming what changed."""
@@ -88,6 +104,8 @@ def run_protocol(
     folder = RunFolder(out)
     resolved = config.to_dict() | {"resolved_participants": list(names.participants),
                                    "resolved_objects": list(names.objects), "trials": len(jobs)}
+    if resume:
+        _same_definition(folder, resolved)
     done = folder.begin(resolved, [job.spec for job in jobs], resume=resume, command=sys.argv,
                         fingerprints=planned_fingerprints(jobs) if resume else None)
     if limit is not None:

@@ -11,7 +11,7 @@ import pytest
 from handover_sim.cli import main
 
 
-def test_set_reaches_the_trials_and_their_rows(tmp_path):
+def test_set_reaches_the_trials_and_their_rows(tmp_path, capsys):
     out = tmp_path / "run"
     argv = ["protocol", "smoke", "--out", str(out), "--workers", "1", "--record", "none", "--no-report", "--limit", "1",
             "--set", "robot.gripper_latency_s=0.3", "--set", "trial.max_duration_s=3.0"]
@@ -21,6 +21,7 @@ def test_set_reaches_the_trials_and_their_rows(tmp_path):
     assert json.loads((out / "experiment.json").read_text())["robot"]["gripper_latency_s"] == 0.3
     # resuming without the same --set is another experiment: refused
     assert main(argv[:-4] + ["--resume"]) == 2
+    assert "differs in robot, trial" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("item, words", [
