@@ -20,6 +20,7 @@ from handover_sim.experiment.plan import plan_jobs
 from handover_sim.experiment.protocol import load_experiment, resolve_names
 from handover_sim.experiment.store import RunFolder
 from handover_sim.objects.hold_check import check_user_objects
+from handover_sim.trial.fingerprint import describe_mismatch, job_fingerprints
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.run import run_trial_row
 
@@ -34,10 +35,53 @@ def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
     return run_trial_row(job, recordings_dir=None if recordings is None else Path(recordings), record=record)
 
 
+def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
+    """trial id → (its job's fingerprint, a function naming what differs from a stored
+    row's per-component fingerprints), for the resume check of `RunFolder.begin`."""
+    out = {}
+    for job in jobs:
+        fingerprint, _ = job_fingerprints(job)
+        out[job.trial_id] = (fingerprint, lambda stored, job=job: describe_mismatch(job, stored))
+    return out
+
+
+def _same_definition(folder: RunFolder, resolved: dict[str, Any]) -> None:
+    """On resume, name the keys of the experiment definition (settings included) that
+    differ from the folder's (`RunFolder.begin` refuses any difference)."""
+    from handover_sim.experiment.store import jsonable
+
+    previous, now = folder.read_experiment(), jsonable(resolved)
+    if not previous:
+        return
+    changed = sorted(k for k in set(previous) | set(now)
+                     if k not in ("trials", "fingerprint") and previous.get(k) != now.get(k))
+    if changed:
+        raise ConfigError(f"the experiment differs in {', '.join(changed)} from the one this folder was started "
+                          "with; resume with the same experiment file and --set options, or choose another --out",
+                          file=folder.directory)
+
+
+def refuse_mixed_content(folder: RunFolder, jobs: list[TrialJob]) -> None:
+    """On resume (a sweep folder): every stored row with a fingerprint must have run
+    the content its planned job would run; otherwise a `ConfigError` naming what changed."""
+    import json
+
+    from handover_sim.experiment.store import _read_part
+
+    planned = planned_fingerprints(jobs)
+    for path in folder.part_files():
+        for row in _read_part(path, ["trial_id", "fingerprint", "fingerprints"]).to_pylist():
+            plan = planned.get(row["trial_id"])
+            if plan is not None and row.get("fingerprint") not in (None, plan[0]):
+                differs = plan[1](json.loads(row["fingerprints"]) if row.get("fingerprints") else None)
+                raise ConfigError(f"holds trial '{row['trial_id']}' run with other content: {differs} changed since; "
+                                  "a run must not mix contents — restore it or choose another --out", file=path)
+
+
 def run_protocol(
     experiment: str | Path, out: str | Path, *, workers: int = 2, resume: bool = False,
     record: RecordMode = "failed", progress: bool = True, limit: int | None = None,
-    executor: Executor | str = "local", address: str | None = None,
+    executor: Executor | str = "local", address: str | None = None, overrides: dict[str, Any] | None = None,
 ) -> pd.DataFrame:
     """Run (or resume) an experiment into a run folder; returns the results table.
 
@@ -49,7 +93,7 @@ def run_protocol(
                             (workers < 1, "--workers", f"must be ≥ 1, got {workers}")):
         if bad:
             raise ConfigError(text, field=flag)
-    config = load_experiment(experiment)
+    config = load_experiment(experiment, overrides)
     names = resolve_names(config)
     check_user_objects(names.at(name) for name in names.objects)  # robot hold check, cached
     if isinstance(executor, str):
@@ -60,7 +104,10 @@ def run_protocol(
     folder = RunFolder(out)
     resolved = config.to_dict() | {"resolved_participants": list(names.participants),
                                    "resolved_objects": list(names.objects), "trials": len(jobs)}
-    done = folder.begin(resolved, [job.spec for job in jobs], resume=resume, command=sys.argv)
+    if resume:
+        _same_definition(folder, resolved)
+    done = folder.begin(resolved, [job.spec for job in jobs], resume=resume, command=sys.argv,
+                        fingerprints=planned_fingerprints(jobs) if resume else None)
     if limit is not None:
         jobs = jobs[:limit]
     todo = [job for job in jobs if job.trial_id not in done]
@@ -99,4 +146,4 @@ def bench(args: Any) -> int:
     return 0
 
 
-__all__ = ["run_protocol"]
+__all__ = ["planned_fingerprints", "refuse_mixed_content", "run_protocol"]
