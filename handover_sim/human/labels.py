@@ -37,8 +37,8 @@ import numpy as np
 
 from handover_sim.human.hand import HumanHand
 from handover_sim.robot import kernels
+from handover_sim.physics import GRAVITY_M_PER_S2
 
-GRAVITY_M_PER_S2 = 9.81
 #: Largest angle between the thumb's push and the reversed fingers' push (deg).
 MAX_OPPOSITION_ANGLE_DEG = 60.0
 #: Relative motion of the object in the hand that counts as a drop (m).

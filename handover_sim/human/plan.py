@@ -20,10 +20,8 @@ from handover_sim.human.aim import grasp_band
 from handover_sim.human.behaviours import AgentConstants
 from handover_sim.human.primitives import get_primitive, primitives
 from handover_sim.human.profile import ParticipantProfile
+from handover_sim.physics import GRAVITY_M_PER_S2  # the person expects the object's weight under it
 
-#: Gravity the person expects the object's weight under (m/s²); the scene's own is
-#: ``model.opt.gravity``.
-GRAVITY_M_PER_S2 = 9.81
 
 
 @dataclass(frozen=True, kw_only=True)

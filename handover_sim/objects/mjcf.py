@@ -17,6 +17,7 @@ import numpy as np
 
 from handover_sim.objects.geometry import mass_properties, visual_mesh
 from handover_sim.objects.spec import ObjectSpec, PartSpec
+from handover_sim.physics import TIMESTEP_S
 
 #: Geom groups (menagerie convention): visual 2, collision 3.
 VISUAL_GROUP = 2
@@ -93,7 +94,7 @@ def add_object_body(
     return attached
 
 
-def object_spec(obj: ObjectSpec, *, timestep_s: float = 0.001, drop_m: float = 0.0) -> mujoco.MjSpec:
+def object_spec(obj: ObjectSpec, *, timestep_s: float = TIMESTEP_S, drop_m: float = 0.0) -> mujoco.MjSpec:
     """A scene with a floor and ``obj`` standing on it (raised by ``drop_m``), for tests.
 
     The floor keeps MuJoCo's default friction (µ = 1) and priority 0, so the object's

@@ -19,6 +19,7 @@ from handover_sim.errors import ConfigError
 if TYPE_CHECKING:
     from handover_sim.objects.mesh import MeshAsset
 from handover_sim.objects.quaternion import IDENTITY, Quat, quat_to_matrix, side_vector
+from handover_sim.physics import GRAVITY_M_PER_S2
 
 Vec3 = tuple[float, float, float]
 Side = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
@@ -330,7 +331,7 @@ class ObjectSpec:
         """MuJoCo geom friction: (sliding µ, torsional m, rolling m)."""
         return (self.friction, self.contact.torsional_friction_m, self.contact.rolling_friction_m)
 
-    def min_grip_force_n(self, gravity_m_s2: float = 9.81) -> float:
+    def min_grip_force_n(self, gravity_m_s2: float = GRAVITY_M_PER_S2) -> float:
         """Normal force per pad that holds the weight by friction alone: m g / (2 µ) (N)."""
         return self.mass_kg * gravity_m_s2 / (2.0 * self.friction)
 

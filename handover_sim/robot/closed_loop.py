@@ -29,6 +29,7 @@ from typing import Callable
 import numpy as np
 
 from handover_sim.robot.controller_config import ControllerConfig
+from handover_sim.physics import TIMESTEP_S
 
 __all__ = [
     "CONTROL_DT_S",
@@ -39,8 +40,8 @@ __all__ = [
     "velocity_step",
 ]
 
-#: Controller step (s): the 1 kHz control rate.
-CONTROL_DT_S = 0.001
+#: Controller step (s): the physics timestep of the model (1 kHz, the FR3's control rate).
+CONTROL_DT_S = TIMESTEP_S
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -61,6 +61,21 @@ class ControllerConfig:
 
 
 def pilot_tuned() -> ControllerConfig:
-    """The controller of the shipped policies (policies/*.toml): the DESIGN start values
-    with D and k tuned on the pilot population (the policy files give the figures)."""
+    """The controller of the shipped policies (policies/*.toml), the one place its gains
+    are set: the DESIGN start values with D and k tuned on the pilot population.
+
+    Tuning (pilot population only, trials with one forced behaviour, 4 pilot participants
+    × toothbrush, drink can, mustard bottle, bleach cleanser; the same robot controller
+    for all three methods): DESIGN's start D = 30 1/s, k = 8 1/s let ActiveSensing
+    release only the toothbrush in firm grasps (4/16): a grasp by a 200–800 N/m arm
+    resists a probe with ≈ Λ D u once the probe is held, ≈ 3 N at v_max with D = 30,
+    short of 0.5 L for the heavier objects. D = 100, k = 4 (Cartesian stiffness Λ D k
+    ≈ 1.4 kN/m, velocity time constant 10 ms) released 11/16 firm grasps and held 15/16
+    touches from below (as D = 30); D = 150 or k = 8 did no better. Lateral pushes on the toothbrush
+    were released with every D ≥ 100 (4/16 pushes, all on it; D = 30: 1/16), the paper's
+    "strong lateral push" failure mode. These figures were taken with the human model of
+    commit 2b37f76 (palm slide before closing, relaxed arm while holding). D and k were not
+    re-tuned for the human model of session 3 (issue 6); with it, the full pilot gives
+    active_sensing 95.8 %, force_thr 66.7 %, weight_thr 47.9 % (48 trials each).
+    """
     return ControllerConfig(position_gain_per_s=4.0, velocity_damping_per_s=100.0)

@@ -14,6 +14,7 @@ import numpy as np
 
 from handover_sim import paths
 from handover_sim.errors import ModelError
+from handover_sim.physics import GRAVITY_M_PER_S2
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"fr3_joint{i}" for i in range(1, 8))
 ARM_ACTUATORS: tuple[str, ...] = tuple(f"fr3_torque{i}" for i in range(1, 8))
@@ -32,7 +33,7 @@ GRIPPER_GEOMS: tuple[str, ...] = ("left_pad", "right_pad", "left_finger_collisio
 HOME_QPOS = np.array([0.0, 0.0, 0.0, -np.pi / 2, 0.0, np.pi / 2, -np.pi / 4])
 #: Finger travel per finger (m): 0 closed … 0.04 open.
 FINGER_OPEN_M = 0.04
-GRAVITY = 9.81
+GRAVITY = GRAVITY_M_PER_S2  # the one definition is handover_sim.physics
 
 
 def load_model(path: str | Path | None = None) -> mujoco.MjModel:
