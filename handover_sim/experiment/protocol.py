@@ -182,8 +182,16 @@ def experiment_from_table(table: Mapping[str, Any], file: str | Path,
             _all_or_names(data, key, file=file)
         trial = data.get("trial")
         if isinstance(trial, Mapping) and "workspace_half_extent_m" in trial:
-            raise ConfigError("has moved: the operational box is a robot setting; write it as [robot] "
-                              "workspace_half_extent_m", file=file, field="trial.workspace_half_extent_m")
+            # Files written before [robot] existed keep working: the operational box is a
+            # robot setting now, read from [trial] where [robot] does not give it.
+            robot = data.get("robot", {})
+            if isinstance(robot, Mapping) and "workspace_half_extent_m" in robot:
+                raise ConfigError("given twice: write it once, as [robot] workspace_half_extent_m", file=file,
+                                  field="trial.workspace_half_extent_m")
+            trial = dict(trial)
+            data["robot"] = {**(robot if isinstance(robot, Mapping) else {}),
+                             "workspace_half_extent_m": trial.pop("workspace_half_extent_m")}
+            data["trial"] = trial
         sensing = sensing_from_table(data.pop("sensing", {}), file=file)
         policy = data.pop("policy", {})
         config = build_config(ExperimentConfig, {**data, "source": str(file)}, file=file)

@@ -5,6 +5,7 @@ the trial job carries them to the rig."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 
@@ -82,7 +83,6 @@ def test_set_overrides_apply_before_validation_and_errors_name_the_key(tmp_path)
     ({"robot": {"gripper_latency_s": -0.1}}, "robot.gripper_latency_s", "≥ 0"),
     ({"robot": {"workspace_half_extent_m": [0.1, 0.1]}}, "robot.workspace_half_extent_m", "3 values"),
     ({"sensing": {"ft": {"saturation_n": -1}}}, "sensing.ft.saturation_n", "≥ 0"),
-    ({"trial": {"workspace_half_extent_m": [0.1, 0.1, 0.1]}}, "trial.workspace_half_extent_m", "[robot]"),
 ])
 def test_bad_settings_name_the_experiment_file_and_field(tmp_path, extra, field, words):
     with pytest.raises(ConfigError) as err:
@@ -112,3 +112,17 @@ def test_fingerprint_names_each_component(tmp_path):
     other, other_parts = job_fingerprints(changed)
     assert other != whole
     assert [k for k in parts if parts[k] != other_parts[k]] == ["robot"]
+
+
+def test_an_operational_box_under_trial_still_works_as_a_robot_setting(tmp_path):
+    """Experiment files written before [robot] existed keep their meaning."""
+    from handover_sim.experiment.protocol import load_experiment
+
+    base = (Path(__file__).parents[2] / "experiments" / "smoke.toml").read_text()
+    old = tmp_path / "old.toml"
+    old.write_text(base + "workspace_half_extent_m = [0.1, 0.2, 0.1]\n")  # under [trial], the file's last table
+    assert load_experiment(old).robot.workspace_half_extent_m == (0.1, 0.2, 0.1)
+    both = tmp_path / "both.toml"
+    both.write_text(base + "workspace_half_extent_m = [0.1, 0.2, 0.1]\n[robot]\nworkspace_half_extent_m = [0.1, 0.1, 0.1]\n")
+    with pytest.raises(ConfigError, match="given twice"):
+        load_experiment(both)
