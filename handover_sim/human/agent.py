@@ -213,8 +213,13 @@ class HumanAgent(AimGeometry, Motion, Forces):
             self.wide_open = self.wide_open or sense.touching_other
             self.pads[:] = -self.c.open_force_n if self.wide_open else self.preshape_forces(sense)
         damping = self.draw.hold_damping_ratio / self.profile.arm.damping_ratio if self.gripping else 1.0
-        return HandCommand(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(),
-                           pad_force_n=self.pads.copy(), damping_scale=damping)
+        # Built without the frozen dataclass's __init__ (4 object.__setattr__ calls at
+        # 1 kHz), as `HumanHand.sense` builds its HumanSense; tests/human/test_agent.py
+        # checks it equals the constructor's.
+        command = object.__new__(HandCommand)
+        command.__dict__.update(target_pos_m=self.target.copy(), target_rpy_rad=self.rpy.copy(),
+                                pad_force_n=self.pads.copy(), damping_scale=damping)
+        return command
 
     def _preshaping(self) -> bool:
         """The hand is on its way to a grasp that pre-shapes the pads (or touched and is

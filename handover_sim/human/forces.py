@@ -85,8 +85,17 @@ class Forces:
         the receiver's region and the whole object: the 7 cm pads reach past a handle to
         the body behind it."""
         c = self.c
-        whole = float((np.abs(self.aim_xmat) @ np.asarray(self.obj.half_size_m))[1])
-        half_width = max(float(self.half_extents()[1]), whole)
-        wanted = float(np.clip(PAD_TRAVEL_M - half_width - self.draw.aperture_margin_m, 0.0, PAD_TRAVEL_M))
-        error = wanted - np.asarray(sense.pad_closure_m, float)
-        return np.clip(c.preshape_gain_n_per_m * error, -c.preshape_force_n, c.preshape_force_n)
+        # The wanted closure changes only with the aim pose (replaced, never written in
+        # place): computed once per aim, the per-step loop in plain floats (the same
+        # elementwise IEEE operations as numpy's, so the same numbers).
+        aim = self.aim_xmat
+        cached = getattr(self, "_preshape_aim", None)
+        if cached is None or cached[0] is not aim or cached[1] is not self.obj or cached[2] is not self.draw:
+            whole = float((np.abs(aim) @ np.asarray(self.obj.half_size_m))[1])
+            half_width = max(float(self.half_extents()[1]), whole)
+            wanted = float(np.clip(PAD_TRAVEL_M - half_width - self.draw.aperture_margin_m, 0.0, PAD_TRAVEL_M))
+            self._preshape_aim = cached = (aim, self.obj, self.draw, wanted)
+        wanted = cached[3]
+        gain, hi = c.preshape_gain_n_per_m, c.preshape_force_n
+        lo = -hi
+        return np.array([min(max(gain * (wanted - q), lo), hi) for q in np.asarray(sense.pad_closure_m, float).tolist()])

@@ -124,6 +124,8 @@ class HumanHand:
             base = model.body(prefix + "base").id
         except KeyError as err:
             raise ModelError(f"the scene has no human hand with prefix {prefix!r}: {err}") from None
+        #: The hand body and the grasp-centre site (ids, for readers of the pose in place).
+        self.hand_body, self.grasp_site = self._hand_body, self._grasp_site
         self.geom_part: dict[int, str] = {model.geom(prefix + g).id: p for g, p in GEOM_PARTS.items()}
         self._index_geom = model.geom(prefix + "index_pad").id
         self._middle_geom = model.geom(prefix + "middle_pad").id

@@ -188,10 +188,18 @@ class DropDetector:
         self.reason = ""
         self.t_dropped: float | None = None
         self.max_displacement_m = 0.0
+        # Per-geom masks of the floor and the object for the per-step contact test.
+        self._floor_mask = np.zeros(model.ngeom, np.bool_)
+        self._floor_mask[list(self.floor)] = True
+        self._object_mask = np.zeros(model.ngeom, np.bool_)
+        self._object_mask[list(self.object_geoms)] = True
 
     def _in_hand(self, data: mujoco.MjData) -> np.ndarray:
-        rot = self.hand.hand_xmat()
-        return rot.T @ (data.xpos[self.body] - self.hand.grasp_position())
+        # The hand's frame read in place (views into data; the same numbers as copies).
+        hand = self.hand
+        body = hand.hand_body
+        rot = data.xmat[body].reshape(3, 3)
+        return rot.T @ (data.xpos[self.body] - data.site_xpos[hand.grasp_site])
 
     def start(self, data: mujoco.MjData, t_s: float) -> None:
         """Call at the release instant."""
@@ -213,10 +221,7 @@ class DropDetector:
         if displacement > self.distance_m:
             self.dropped, self.reason, self.t_dropped = True, "fell_from_hand", float(t_s)
             return True
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if (g1 in self.floor and g2 in self.object_geoms) or (g2 in self.floor and g1 in self.object_geoms):
-                self.dropped, self.reason, self.t_dropped = True, "floor", float(t_s)
-                return True
+        if data.ncon and kernels.any_pair(data.contact.geom, self._floor_mask, self._object_mask):
+            self.dropped, self.reason, self.t_dropped = True, "floor", float(t_s)
+            return True
         return False

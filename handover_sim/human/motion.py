@@ -8,6 +8,8 @@ front face and bottom of the object come from `handover_sim.human.aim.AimGeometr
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from handover_sim.human.hand_model import PALM_FACE_OFFSET_M
@@ -54,14 +56,14 @@ class Motion:
     def move(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> bool:
         """Rate-limited target motion toward (goal, rpy); True when there."""
         delta = goal - self.target
-        dist = float(np.linalg.norm(delta))
+        dist = _norm(delta)
         step = speed * dt
         self.target = goal.copy() if dist <= step else self.target + delta * (step / dist)
         drpy = rpy - self.rpy
-        ang = float(np.max(np.abs(drpy)))
+        ang = _max_abs(drpy)
         rstep = self.c.rotation_speed_rad_per_s * dt
         self.rpy = rpy.copy() if ang <= rstep else self.rpy + drpy * (rstep / ang)
-        return float(np.linalg.norm(goal - self.target)) < REACHED_M and float(np.max(np.abs(rpy - self.rpy))) < REACHED_RAD
+        return _norm(goal - self.target) < REACHED_M and _max_abs(rpy - self.rpy) < REACHED_RAD
 
     def transport(self, dt: float) -> bool:
         """Follow the waypoints; the last one is approached slowing down to the
@@ -70,10 +72,22 @@ class Motion:
             goal, rpy, speed = self.waypoints[0]
             if len(self.waypoints) == 1:
                 slow = self.draw.approach_speed_m_per_s
-                dist = float(np.linalg.norm(goal - self.target))
+                dist = _norm(goal - self.target)
                 speed = max(slow, min(speed, slow + (speed - slow) * dist / max(self.c.slowdown_distance_m, 1e-6)))
             if not self.move(goal, rpy, speed, dt):
                 return False
             self.waypoints.pop(0)
             dt = 0.0
         return True
+
+
+def _norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 1-D float vector without its wrapper: numpy computes it as
+    sqrt(v·v) (the same dot, the same correctly rounded root), so the value is identical."""
+    return math.sqrt(v.dot(v))
+
+
+def _max_abs(v: np.ndarray) -> float:
+    """``max(|v|)`` of a 3-vector in plain floats (exact, as numpy's)."""
+    a, b, c = v.tolist()
+    return max(abs(a), abs(b), abs(c))

@@ -316,3 +316,14 @@ def _clip(v: float, lo: float, hi: float) -> float:
     if v > hi:
         v = hi
     return v
+
+
+@njit(cache=True)
+def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether any contact (rows of ``geom``, geom ids) joins a geom of mask ``a`` with
+    one of mask ``b`` (either order)."""
+    for k in range(geom.shape[0]):
+        g1, g2 = geom[k, 0], geom[k, 1]
+        if (a[g1] and b[g2]) or (a[g2] and b[g1]):
+            return True
+    return False

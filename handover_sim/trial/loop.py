@@ -123,8 +123,10 @@ class Trial:
 
     def _check(self, where: str) -> None:
         data = self.data
-        warnings = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
-        if warnings:
+        # The counts as one array (iterating `data.warning` builds a struct per kind: 130 µs).
+        numbers = data.warning.number
+        if numbers.any():
+            warnings = [mujoco.mjtWarning(i).name for i, n in enumerate(numbers) if n]
             raise SimulationError(f"MuJoCo warning {', '.join(warnings)} during {where} at t = {self.time_s:.3f} s")
         if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             raise SimulationError(f"non-finite state during {where} at t = {self.time_s:.3f} s")

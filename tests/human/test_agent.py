@@ -164,3 +164,21 @@ def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_gras
     touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
     agent.step(0.501, touch)
     assert agent.phase == "transport"
+
+
+def test_step_command_sets_every_field_like_the_constructor(person, library):
+    """`HumanAgent.step` builds its HandCommand without the dataclass __init__: every
+    field is set, equal to the constructor's, and owns its arrays (the agent's state
+    changes later without touching a returned command)."""
+    from dataclasses import fields
+
+    from handover_sim.human.hand import HandCommand
+
+    agent = _agent(person, library, 3)
+    command = agent.step(0.001, _no_touch(0.001, np.array([0.9, 0.0, 0.85])))
+    reference = HandCommand(target_pos_m=agent.target.copy(), target_rpy_rad=agent.rpy.copy(),
+                            pad_force_n=agent.pads.copy(), damping_scale=command.damping_scale)
+    for f in fields(HandCommand):
+        np.testing.assert_array_equal(getattr(command, f.name), getattr(reference, f.name))
+    assert command.target_pos_m is not agent.target and command.pad_force_n is not agent.pads
+    assert set(vars(command)) == {f.name for f in fields(HandCommand)}
