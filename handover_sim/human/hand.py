@@ -329,18 +329,23 @@ class HumanHand:
         geom = contact.geom
         if ncon > self._select.size:
             self._grow(2 * ncon)
+        if self._elliptic:  # the scene's cones: one kernel call for the whole touch
+            n, self._touching_other = kernels.hand_touch_elliptic(
+                geom, self._part_code, hand, obj, self._select, self._forward, contact.efc_address, contact.dim,
+                data.efc_force, contact.frame, contact.friction, self._local, self._index_geom, self._middle_geom,
+                self._scratch, self._touch)
+            if not n:
+                self._touch[:] = self._no_touch
+            return self._touch
         n, self._touching_other = kernels.hand_select(geom, self._part_code, hand, obj, self._select, self._forward)
         if not n:
             self._touch[:] = self._no_touch
             return self._touch
-        local = self._local
-        if self._elliptic:
-            kernels.elliptic_local_forces(n, self._select, contact.efc_address, contact.dim, data.efc_force, local)
-        else:
-            f6 = np.zeros(6)
-            for k in range(n):
-                mujoco.mj_contactForce(self.model, data, int(self._select[k]), f6)
-                local[k] = f6[:3]
+        local = self._local  # pyramidal cones: MuJoCo converts each contact's force
+        f6 = np.zeros(6)
+        for k in range(n):
+            mujoco.mj_contactForce(self.model, data, int(self._select[k]), f6)
+            local[k] = f6[:3]
         kernels.hand_touch(n, self._select, self._forward, geom, contact.frame, contact.friction, local,
                            self._part_code, self._index_geom, self._middle_geom, self._scratch, self._touch)
         return self._touch

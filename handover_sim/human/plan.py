@@ -72,6 +72,13 @@ class TrialDraw:
     plan: tuple[str, ...]
     values: Mapping[str, float]
 
+    def __post_init__(self) -> None:
+        # The values also as instance attributes, so the agent's reads at 1 kHz are plain
+        # attribute lookups (`__getattr__` below runs only for a name never drawn); a
+        # value named like a field never shadows it.
+        own = {f for f in self.__dataclass_fields__}
+        self.__dict__.update({k: v for k, v in self.values.items() if k not in own and not k.startswith("__")})
+
     def __getattr__(self, name: str) -> float:
         if name.startswith("__") or name == "values":
             raise AttributeError(name)

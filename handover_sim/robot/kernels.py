@@ -327,3 +327,19 @@ def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
         if (a[g1] and b[g2]) or (a[g2] and b[g1]):
             return True
     return False
+
+
+@njit(cache=True)
+def hand_touch_elliptic(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray,
+                        select: np.ndarray, forward: np.ndarray, address: np.ndarray, dim: np.ndarray,
+                        efc_force: np.ndarray, frame: np.ndarray, friction: np.ndarray, local: np.ndarray,
+                        index_geom: int, middle_geom: int, scratch: np.ndarray, out: np.ndarray) -> tuple[int, bool]:
+    """`hand_select`, `elliptic_local_forces` and `hand_touch` in one call (one dispatch
+    instead of three at 1 kHz; the same arithmetic). `out` is written only when some
+    hand–object contact exists. Returns (count, other) as `hand_select`."""
+    n, other = hand_select(geom, part_code, hand, obj, select, forward)
+    if n:
+        elliptic_local_forces(n, select, address, dim, efc_force, local)
+        hand_touch(n, select, forward, geom, frame, friction, local, part_code, index_geom, middle_geom, scratch,
+                   out)
+    return n, other
