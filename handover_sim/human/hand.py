@@ -169,6 +169,9 @@ class HumanHand:
         self._grow(64)
         # Views into `data` of what `sense` copies every step (MjData's buffers never move).
         self._grasp_view = data.site_xpos[self._grasp_site]
+        #: The palm centre in place (a view into `data`, valid until the next step): for
+        #: readers that copy it anyway (the camera measures a new array from it).
+        self.palm_view = data.site_xpos[self._palm_site]
         self._hand_xmat_view = data.xmat[self._hand_body].reshape(3, 3)
         pads = self._pad_qadr
         contiguous = bool(np.all(np.diff(pads) == 1))

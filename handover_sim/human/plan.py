@@ -46,7 +46,19 @@ class ObjectFacts:
 
     @classmethod
     def from_spec(cls, spec: Any) -> "ObjectFacts":
-        """From a catalogue ``ObjectSpec`` (``handover_sim.objects``)."""
+        """From a catalogue ``ObjectSpec`` (``handover_sim.objects``). The facts of an
+        equal spec are computed once per process (its grasp box reads the part meshes,
+        10–30 ms; a protocol's worker meets each object many times)."""
+        try:
+            cached = _FACTS.get(spec)
+        except TypeError:  # an unhashable spec: computed every time
+            return cls._from_spec(spec)
+        if cached is None or type(cached) is not cls:
+            cached = _FACTS[spec] = cls._from_spec(spec)
+        return cached
+
+    @classmethod
+    def _from_spec(cls, spec: Any) -> "ObjectFacts":
         from handover_sim.objects.geometry import human_grasp_box
 
         centre, half = human_grasp_box(spec)
@@ -59,6 +71,10 @@ class ObjectFacts:
             human_z_m=(float(spec.human_grasp.z_min_m), float(spec.human_grasp.z_max_m)),
             half_size_m=tuple(0.5 * float(v) for v in spec.size_m),
         )
+
+
+#: ObjectFacts of the specs met in this process (frozen specs → frozen facts).
+_FACTS: dict[Any, ObjectFacts] = {}
 
 
 @dataclass(frozen=True, kw_only=True)

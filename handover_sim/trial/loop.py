@@ -174,7 +174,7 @@ class Trial:
             if recorder and agent.behaviour != last_behaviour:
                 last_behaviour = agent.behaviour
                 events.append(f"behaviour:{last_behaviour}")
-            obs = self.observation = rig.observe(t, hand.palm_position())
+            obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
             watch.force(obs.force_n)
             action: Action | None = None
             if hold is None:

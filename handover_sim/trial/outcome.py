@@ -63,7 +63,8 @@ class OutcomeWatch:
     # --------------------------------------------------------------- each step
     def force(self, force_n: np.ndarray) -> None:
         """The observer's force this step (for the peaks)."""
-        fz, lateral = float(force_n[2]), math.hypot(force_n[0], force_n[1])
+        fx, fy, fz = force_n.tolist()  # plain floats: the same numbers, no numpy scalars
+        lateral = math.hypot(fx, fy)
         self.peak_n = max(self.peak_n, math.sqrt(fz * fz + lateral * lateral))
         self.peak_up_n, self.peak_down_n = max(self.peak_up_n, fz), max(self.peak_down_n, -fz)
         self.peak_lateral_n = max(self.peak_lateral_n, lateral)
