@@ -13,6 +13,7 @@ Both act on the reference r_d a policy asks for, in this order:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -56,14 +57,15 @@ class ReachLimits:
 
     def apply(self, reference_m: np.ndarray, out: np.ndarray) -> np.ndarray:
         """``reference_m`` clipped into the box, then pulled within reach, written to ``out``."""
-        np.clip(reference_m, self.box_lo_m, self.box_hi_m, out=out)
+        # np.clip's numbers (it is min(max(x, lo), hi), NaN kept) without its wrappers (1 kHz).
+        np.minimum(np.maximum(reference_m, self.box_lo_m, out=out), self.box_hi_m, out=out)
         self.within_reach(out)
         return out
 
     def within_reach(self, target: np.ndarray) -> None:
         """Pull a TCP target in (in place) so the wrist stays within `reach_m` of the shoulder."""
         arm = target + self.wrist_from_tcp_m - self.shoulder_m
-        length = float(np.linalg.norm(arm))
+        length = math.sqrt(arm.dot(arm))  # np.linalg.norm's own formula, without its wrapper
         if length > self.reach_m:
             target[:] = self.shoulder_m + arm * (self.reach_m / length) - self.wrist_from_tcp_m
 
