@@ -67,17 +67,18 @@ class Forces:
             wanted = self.close_n + (wanted - self.close_n) * ramp
         alpha = min(1.0, dt / max(c.grip_time_constant_s, 1e-6))
         self.grip_n += (wanted - self.grip_n) * alpha
-        self.pads[:] = self.pad_forces(self.grip_n, sense)
+        self.pads[0], self.pads[1], self.pads[2] = self.pad_forces(self.grip_n, sense)
 
-    def pad_forces(self, grip_n: float, sense: HumanSense) -> np.ndarray:
+    def pad_forces(self, grip_n: float, sense: HumanSense) -> tuple[float, float, float]:
         """Thumb pushes ``grip_n``; the finger pads that touch share it (a finger that
-        misses the object keeps closing gently), so the sides balance."""
+        misses the object keeps closing gently), so the sides balance (thumb, index,
+        middle, N)."""
         thr = self.c.contact_threshold_n
         index, middle = sense.index_n > thr, sense.middle_n > thr
         if index == middle:
-            return np.array([grip_n, 0.5 * grip_n, 0.5 * grip_n])
+            return grip_n, 0.5 * grip_n, 0.5 * grip_n
         light = min(self.close_n, 0.5 * grip_n)
-        return np.array([grip_n, grip_n if index else light, grip_n if middle else light])
+        return grip_n, grip_n if index else light, grip_n if middle else light
 
     def preshape_forces(self, sense: HumanSense) -> np.ndarray:
         """Pad forces that hold each pad ``aperture_margin_m`` outside the object's side
