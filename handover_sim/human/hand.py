@@ -132,8 +132,7 @@ class HumanHand:
         hand_bodies = {i for i in range(model.nbody) if _is_descendant(model, i, base)}
         self.hand_geoms = {g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies}
         self._mask_cache: dict[frozenset, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._last_geoms: set[int] | None = None
-        self._last_masks: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._by_identity: dict[int, tuple[set[int], tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self._contacts_key = None
         self._arrays = _NO_CONTACTS
         self._part_code = np.full(model.ngeom, -1, dtype=int)
@@ -226,21 +225,23 @@ class HumanHand:
         return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in bodies}
 
     def _masks(self, object_geoms: set[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms."""
-        if object_geoms is self._last_geoms:  # the trial asks with the same set every step
-            return self._last_masks
+        """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms,
+        by the set's identity first (the trial and the labeler ask with their own sets
+        every step; each set is held here, so its id is never reused)."""
+        known = self._by_identity.get(id(object_geoms))
+        if known is not None and known[0] is object_geoms:
+            return known[1]
         key = frozenset(object_geoms)
         cached = self._mask_cache.get(key)
         if cached is None:
             n = self.model.ngeom
-            part = np.zeros(n, bool)
+            part, hand, obj = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool)
             part[list(self.geom_part)] = True
-            hand = np.zeros(n, bool)
             hand[list(self.hand_geoms)] = True
-            obj = np.zeros(n, bool)
             obj[list(object_geoms)] = True
             cached = self._mask_cache[key] = (part, hand, obj)
-        self._last_geoms, self._last_masks = object_geoms, cached
+        if len(self._by_identity) < 16:
+            self._by_identity[id(object_geoms)] = (object_geoms, cached)
         return cached
 
     def contact_arrays(self, object_geoms: set[int]) -> "ContactArrays":
