@@ -124,14 +124,15 @@ class HumanHand:
             base = model.body(prefix + "base").id
         except KeyError as err:
             raise ModelError(f"the scene has no human hand with prefix {prefix!r}: {err}") from None
+        #: The hand body and the grasp-centre site (ids, for readers of the pose in place).
+        self.hand_body, self.grasp_site = self._hand_body, self._grasp_site
         self.geom_part: dict[int, str] = {model.geom(prefix + g).id: p for g, p in GEOM_PARTS.items()}
         self._index_geom = model.geom(prefix + "index_pad").id
         self._middle_geom = model.geom(prefix + "middle_pad").id
         hand_bodies = {i for i in range(model.nbody) if _is_descendant(model, i, base)}
         self.hand_geoms = {g for g in range(model.ngeom) if model.geom_bodyid[g] in hand_bodies}
         self._mask_cache: dict[frozenset, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._last_geoms: set[int] | None = None
-        self._last_masks: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._by_identity: dict[int, tuple[set[int], tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self._contacts_key = None
         self._arrays = _NO_CONTACTS
         self._part_code = np.full(model.ngeom, -1, dtype=int)
@@ -167,6 +168,9 @@ class HumanHand:
         self._grow(64)
         # Views into `data` of what `sense` copies every step (MjData's buffers never move).
         self._grasp_view = data.site_xpos[self._grasp_site]
+        #: The palm centre in place (a view into `data`, valid until the next step): for
+        #: readers that copy it anyway (the camera measures a new array from it).
+        self.palm_view = data.site_xpos[self._palm_site]
         self._hand_xmat_view = data.xmat[self._hand_body].reshape(3, 3)
         pads = self._pad_qadr
         contiguous = bool(np.all(np.diff(pads) == 1))
@@ -221,21 +225,23 @@ class HumanHand:
         return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in bodies}
 
     def _masks(self, object_geoms: set[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms."""
-        if object_geoms is self._last_geoms:  # the trial asks with the same set every step
-            return self._last_masks
+        """Per-geom lookup arrays (hand part, hand any, object) for a set of object geoms,
+        by the set's identity first (the trial and the labeler ask with their own sets
+        every step; each set is held here, so its id is never reused)."""
+        known = self._by_identity.get(id(object_geoms))
+        if known is not None and known[0] is object_geoms:
+            return known[1]
         key = frozenset(object_geoms)
         cached = self._mask_cache.get(key)
         if cached is None:
             n = self.model.ngeom
-            part = np.zeros(n, bool)
+            part, hand, obj = np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool)
             part[list(self.geom_part)] = True
-            hand = np.zeros(n, bool)
             hand[list(self.hand_geoms)] = True
-            obj = np.zeros(n, bool)
             obj[list(object_geoms)] = True
             cached = self._mask_cache[key] = (part, hand, obj)
-        self._last_geoms, self._last_masks = object_geoms, cached
+        if len(self._by_identity) < 16:
+            self._by_identity[id(object_geoms)] = (object_geoms, cached)
         return cached
 
     def contact_arrays(self, object_geoms: set[int]) -> "ContactArrays":
@@ -327,18 +333,23 @@ class HumanHand:
         geom = contact.geom
         if ncon > self._select.size:
             self._grow(2 * ncon)
+        if self._elliptic:  # the scene's cones: one kernel call for the whole touch
+            n, self._touching_other = kernels.hand_touch_elliptic(
+                geom, self._part_code, hand, obj, self._select, self._forward, contact.efc_address, contact.dim,
+                data.efc_force, contact.frame, contact.friction, self._local, self._index_geom, self._middle_geom,
+                self._scratch, self._touch)
+            if not n:
+                self._touch[:] = self._no_touch
+            return self._touch
         n, self._touching_other = kernels.hand_select(geom, self._part_code, hand, obj, self._select, self._forward)
         if not n:
             self._touch[:] = self._no_touch
             return self._touch
-        local = self._local
-        if self._elliptic:
-            kernels.elliptic_local_forces(n, self._select, contact.efc_address, contact.dim, data.efc_force, local)
-        else:
-            f6 = np.zeros(6)
-            for k in range(n):
-                mujoco.mj_contactForce(self.model, data, int(self._select[k]), f6)
-                local[k] = f6[:3]
+        local = self._local  # pyramidal cones: MuJoCo converts each contact's force
+        f6 = np.zeros(6)
+        for k in range(n):
+            mujoco.mj_contactForce(self.model, data, int(self._select[k]), f6)
+            local[k] = f6[:3]
         kernels.hand_touch(n, self._select, self._forward, geom, contact.frame, contact.friction, local,
                            self._part_code, self._index_geom, self._middle_geom, self._scratch, self._touch)
         return self._touch

@@ -44,7 +44,19 @@ class ObjectFacts:
 
     @classmethod
     def from_spec(cls, spec: Any) -> "ObjectFacts":
-        """From a catalogue ``ObjectSpec`` (``handover_sim.objects``)."""
+        """From a catalogue ``ObjectSpec`` (``handover_sim.objects``). The facts of an
+        equal spec are computed once per process (its grasp box reads the part meshes,
+        10–30 ms; a protocol's worker meets each object many times)."""
+        try:
+            cached = _FACTS.get(spec)
+        except TypeError:  # an unhashable spec: computed every time
+            return cls._from_spec(spec)
+        if cached is None or type(cached) is not cls:
+            cached = _FACTS[spec] = cls._from_spec(spec)
+        return cached
+
+    @classmethod
+    def _from_spec(cls, spec: Any) -> "ObjectFacts":
         from handover_sim.objects.geometry import human_grasp_box
 
         centre, half = human_grasp_box(spec)
@@ -59,6 +71,10 @@ class ObjectFacts:
         )
 
 
+#: ObjectFacts of the specs met in this process (frozen specs → frozen facts).
+_FACTS: dict[Any, ObjectFacts] = {}
+
+
 @dataclass(frozen=True, kw_only=True)
 class TrialDraw:
     """Trial-level values drawn at ``reset``. The primitives' values (``values``, e.g.
@@ -69,6 +85,13 @@ class TrialDraw:
     weight_estimate_n: float
     plan: tuple[str, ...]
     values: Mapping[str, float]
+
+    def __post_init__(self) -> None:
+        # The values also as instance attributes, so the agent's reads at 1 kHz are plain
+        # attribute lookups (`__getattr__` below runs only for a name never drawn); a
+        # value named like a field never shadows it.
+        own = {f for f in self.__dataclass_fields__}
+        self.__dict__.update({k: v for k, v in self.values.items() if k not in own and not k.startswith("__")})
 
     def __getattr__(self, name: str) -> float:
         if name.startswith("__") or name == "values":

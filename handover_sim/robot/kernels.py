@@ -316,3 +316,30 @@ def _clip(v: float, lo: float, hi: float) -> float:
     if v > hi:
         v = hi
     return v
+
+
+@njit(cache=True)
+def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether any contact (rows of ``geom``, geom ids) joins a geom of mask ``a`` with
+    one of mask ``b`` (either order)."""
+    for k in range(geom.shape[0]):
+        g1, g2 = geom[k, 0], geom[k, 1]
+        if (a[g1] and b[g2]) or (a[g2] and b[g1]):
+            return True
+    return False
+
+
+@njit(cache=True)
+def hand_touch_elliptic(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray,
+                        select: np.ndarray, forward: np.ndarray, address: np.ndarray, dim: np.ndarray,
+                        efc_force: np.ndarray, frame: np.ndarray, friction: np.ndarray, local: np.ndarray,
+                        index_geom: int, middle_geom: int, scratch: np.ndarray, out: np.ndarray) -> tuple[int, bool]:
+    """`hand_select`, `elliptic_local_forces` and `hand_touch` in one call (one dispatch
+    instead of three at 1 kHz; the same arithmetic). `out` is written only when some
+    hand–object contact exists. Returns (count, other) as `hand_select`."""
+    n, other = hand_select(geom, part_code, hand, obj, select, forward)
+    if n:
+        elliptic_local_forces(n, select, address, dim, efc_force, local)
+        hand_touch(n, select, forward, geom, frame, friction, local, part_code, index_geom, middle_geom, scratch,
+                   out)
+    return n, other

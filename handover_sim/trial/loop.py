@@ -123,8 +123,10 @@ class Trial:
 
     def _check(self, where: str) -> None:
         data = self.data
-        warnings = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
-        if warnings:
+        # The counts as one array (iterating `data.warning` builds a struct per kind: 130 µs).
+        numbers = data.warning.number
+        if numbers.any():
+            warnings = [mujoco.mjtWarning(i).name for i, n in enumerate(numbers) if n]
             raise SimulationError(f"MuJoCo warning {', '.join(warnings)} during {where} at t = {self.time_s:.3f} s")
         if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             raise SimulationError(f"non-finite state during {where} at t = {self.time_s:.3f} s")
@@ -172,7 +174,7 @@ class Trial:
             if recorder and agent.behaviour != last_behaviour:
                 last_behaviour = agent.behaviour
                 events.append(f"behaviour:{last_behaviour}")
-            obs = self.observation = rig.observe(t, hand.palm_position())
+            obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
             watch.force(obs.force_n)
             action: Action | None = None
             if hold is None:
