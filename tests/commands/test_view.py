@@ -29,6 +29,7 @@ objects_per_participant = 1
 participants_per_object = 1
 methods = ["active_sensing", "weight_thr"]
 master_seed = 12
+pairing = "independent"
 behaviour = "firm_grasp"
 
 [trial]

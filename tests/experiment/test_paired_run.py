@@ -3,7 +3,6 @@ store.py, trial/fingerprint.py), on smoke-sized runs with a 5 s cap."""
 
 from __future__ import annotations
 
-import re
 import shutil
 from pathlib import Path
 
@@ -62,8 +61,9 @@ def test_resume_refuses_rows_run_with_an_edited_policy_file_and_names_it(tmp_pat
     used = Path(stored["method"].iloc[0])
     assert used.parent == tmp_path / "policies"
     text = used.read_text()
-    # a changed controller gain (every policy file sets one); the experiment file is the same
-    edited = re.sub(r"^position_gain_per_s = [0-9.]+", "position_gain_per_s = 5.0", text, count=1, flags=re.M)
+    # a changed controller gain (a one-key [controller] table); the experiment file is the same
+    edited = text + "\n[controller]\nposition_gain_per_s = 5.0\n"
+    assert "\n[controller]" not in text  # the shipped files take the shared tuned gains
     assert edited != text
     used.write_text(edited)
     capsys.readouterr()
