@@ -10,7 +10,7 @@ import pytest
 
 from handover_sim import paths
 from handover_sim.errors import ConfigError
-from tests.objects.toml_text import dumps
+from handover_sim.experiment.toml_text import dumps
 
 
 def test_protocol_with_an_unholdable_user_object_stops_before_any_trial(tmp_path, monkeypatch):

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.plan import plan
 from handover_sim.experiment.protocol import load_experiment, resolve_names
-from tests.objects.toml_text import dumps
+from handover_sim.experiment.toml_text import dumps
 
 BASE = tomllib.loads("""
 name = "t"

@@ -43,7 +43,7 @@ def _user_copy(write_toml, name: str = "toothbrush"):
 
     from handover_sim import paths
     from handover_sim.objects import get_object
-    from tests.objects.toml_text import dumps
+    from handover_sim.experiment.toml_text import dumps
 
     entry = next(e for e in tomllib.loads(paths.object_catalog().read_text())["object"] if e["name"] == name)
     return get_object(write_toml(dumps({"object": [entry]})))

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from handover_sim.errors import ConfigError
 from handover_sim.objects import get_object
 from tests.objects.conftest import MINIMAL_OBJECT
-from tests.objects.toml_text import dumps
+from handover_sim.experiment.toml_text import dumps
 
 BASE = tomllib.loads(MINIMAL_OBJECT)["object"][0]
 

@@ -13,7 +13,7 @@ from handover_sim.errors import ConfigError
 from handover_sim.policy import load_policy_config
 from handover_sim.policy.registry import get, names
 from handover_sim.robot.controller_config import ControllerConfig
-from tests.objects.toml_text import dumps
+from handover_sim.experiment.toml_text import dumps
 
 scalars = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
