@@ -20,6 +20,7 @@ COMMANDS: tuple[str, ...] = (
     "protocol",
     "sweep",
     "report",
+    "compare",
     "trial",
     "robot",
     "objects",

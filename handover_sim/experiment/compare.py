@@ -1,0 +1,64 @@
+"""Two runs' trial tables compared cell by cell, apart from the columns that depend on
+the machine (timing) and the package versions: how a refactor shows it changed no
+result, and how a change meant to move results lists the trials it moved."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import pandas as pd
+
+from handover_sim.errors import ConfigError
+from handover_sim.experiment.store import RunFolder
+from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
+
+__all__ = ["Comparison", "compare_runs"]
+
+#: Columns never compared: machine-dependent timing, and the versions of the packages.
+IGNORED = frozenset(NONDETERMINISTIC_COLUMNS) | {"versions"}
+
+
+@dataclass
+class Comparison:
+    """What differs between two trial tables."""
+
+    rows: int
+    columns: list[str]
+    only_in_one: list[str] = field(default_factory=list)
+    missing_trials: list[str] = field(default_factory=list)
+    #: (trial id, column, first value, second value) for every differing cell.
+    cells: list[tuple[str, str, Any, Any]] = field(default_factory=list)
+
+    @property
+    def identical(self) -> bool:
+        return not self.missing_trials and not self.cells
+
+    def outcome_changes(self) -> list[tuple[str, Any, Any]]:
+        return [(t, a, b) for t, c, a, b in self.cells if c == "outcome"]
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return bool(a == b) if not (a is None or b is None) else a is b
+
+
+def compare_tables(first: pd.DataFrame, second: pd.DataFrame) -> Comparison:
+    for name, table in (("first", first), ("second", second)):
+        if "trial_id" not in table:
+            raise ConfigError(f"the {name} table has no trial_id column")
+    columns = sorted((set(first.columns) & set(second.columns)) - IGNORED - {"trial_id"})
+    only = sorted((set(first.columns) ^ set(second.columns)) - IGNORED)
+    a, b = first.set_index("trial_id"), second.set_index("trial_id")
+    missing = sorted(set(a.index) ^ set(b.index))
+    common = sorted(set(a.index) & set(b.index))
+    cells = [(tid, col, a.at[tid, col], b.at[tid, col]) for col in columns for tid in common
+             if not _same(a.at[tid, col], b.at[tid, col])]
+    return Comparison(rows=len(common), columns=columns, only_in_one=only, missing_trials=missing, cells=cells)
+
+
+def compare_runs(first: str, second: str) -> Comparison:
+    """Compare the trial tables of two run folders (protocol or sweep)."""
+    return compare_tables(RunFolder(first).load(), RunFolder(second).load())
