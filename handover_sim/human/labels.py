@@ -43,9 +43,6 @@ from handover_sim.physics import GRAVITY_M_PER_S2
 MAX_OPPOSITION_ANGLE_DEG = 60.0
 #: Relative motion of the object in the hand that counts as a drop (m).
 DROP_DISTANCE_M = 0.05
-#: Settle window after the release when none is given (s); trials pass the experiment's
-#: ``trial.settle_after_release_s`` instead.
-SETTLE_S = 1.0
 #: The part of `HumanHand.touch` the firm-grasp label keeps: P_T, P_F, µ, counts.
 _ROW = slice(kernels.TOUCH_PUSH_THUMB.start, kernels.TOUCH_COUNTS.stop)
 
@@ -173,8 +170,8 @@ class DropDetector:
         obj: int | str,
         hand: HumanHand,
         *,
+        settle_s: float,
         distance_m: float = DROP_DISTANCE_M,
-        settle_s: float = SETTLE_S,
         floor: set[int] | None = None,
     ) -> None:
         self.model, self.hand = model, hand

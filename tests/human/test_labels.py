@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from handover_sim.experiment.protocol import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, _decide
@@ -51,7 +52,8 @@ def test_drop_detector_free_fall_and_floor():
     hand = HumanHand(model, data)
     hand.reset()
     mujoco.mj_forward(model, data)
-    fall, land = DropDetector(model, "object", hand), DropDetector(model, "low", hand)
+    fall, land = (DropDetector(model, name, hand, settle_s=TrialSettings().settle_after_release_s)
+                  for name in ("object", "low"))
     fall.start(data, data.time)
     land.start(data, data.time)
     while data.time < 0.5 and not fall.dropped:
