@@ -32,7 +32,7 @@ __all__ = ["COMPONENTS", "canonical", "describe_mismatch", "job_fingerprints", "
 COMPONENTS = ("object", "participant", "behaviours", "policy", "trial", "robot", "sensing", "version")
 #: Fields that say where content was read from, not what it is (a moved checkout is
 #: the same content).
-_LOCATION_FIELDS = {"BehaviourLibrary": ("source",)}
+_LOCATION_FIELDS = {"BehaviourLibrary": ("source",), "ObjectSpec": ("file",), "ParticipantProfile": ("source",)}
 
 
 def canonical(value: Any) -> Any:
