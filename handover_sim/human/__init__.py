@@ -11,7 +11,9 @@ Run-time loop (driven by the trial runner)::
     hand = HumanHand(model, data)
     agent = HumanAgent(profile, load_behaviours(), object_spec, rng)
     agent.reset(t_s=data.time, hand_pos_m=hand.grasp_position(), object_pos_m=…, object_xmat=…)
-    each step:  hand.apply(agent.step(data.time, hand.sense("object", data.time)))
+    every agent.c.update_period_steps physics steps (the person's update rate; the
+    command holds in between):
+                hand.apply(agent.step(data.time, hand.sense("object", data.time)))
 """
 
 from handover_sim.human.agent import HumanAgent

@@ -354,6 +354,19 @@ class HumanHand:
                            self._part_code, self._index_geom, self._middle_geom, self._scratch, self._touch)
         return self._touch
 
+    def felt_n(self, object_geoms: set[int]) -> float:
+        """Summed normal force of the object on palm, thumb and fingers this step (N), as
+        ``sense``'s palm_n + thumb_n + finger_n; without a hand–object contact pair
+        (checked first, cheaply) 0.0 without computing the touch."""
+        ncon = self.data.ncon
+        if not ncon:
+            return 0.0
+        part, _, obj = self._masks(object_geoms)
+        if not kernels.any_pair(self.data.contact.geom, part, obj):
+            return 0.0
+        palm, thumb, finger = self.touch(object_geoms)[:3].tolist()
+        return palm + thumb + finger
+
     def touching_other(self, object_geoms: set[int]) -> bool:
         ncon = self.data.ncon
         if not ncon:

@@ -12,7 +12,7 @@ import numpy as np
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Action, Observation
 
-__all__ = ["Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series"]
+__all__ = ["Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series", "step_period"]
 
 
 def series(plot: str | None = None, *, record: bool = True) -> dict[str, Any]:
@@ -73,6 +73,14 @@ class Policy(abc.ABC):
     def step(self, obs: Observation) -> Action:
         """One 1 kHz step: the reference target r_d and whether to open the gripper."""
 
+    def rates_hz(self) -> tuple[float, ...] | None:
+        """The rates (Hz) of the components inside ``step`` (their ``RateClock`` s), or
+        None. With rates, ``step`` must change nothing and return the same Action at a
+        step where none of them is due: the trial then steps the policy only at the first
+        step and every n-th (n: the largest step count all the periods are multiples
+        of) and holds its last Action in between. None (the default): every step."""
+        return None
+
     @abc.abstractmethod
     def diagnostics(self) -> PolicyDiagnostics:
         """The latest internal state as a frozen `PolicyDiagnostics` subclass (small, for
@@ -103,6 +111,19 @@ class RateClock:
             self._last = tick
             return True
         return False
+
+
+def step_period(policy: Policy, dt: float) -> int:
+    """Control steps between two steps of ``policy`` (see `Policy.rates_hz`): the greatest
+    common divisor of its components' periods in steps; 1 without rates or with a
+    period that is not a whole number of steps."""
+    periods = []
+    for rate in policy.rates_hz() or ():
+        steps = 1.0 / (rate * dt)
+        if not (math.isfinite(steps) and steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9):
+            return 1
+        periods.append(round(steps))
+    return math.gcd(*periods) if periods else 1
 
 
 def contact_detected(force_n: np.ndarray, threshold_n: float) -> bool:

@@ -182,6 +182,15 @@ class Gripper:
         return self.goal == FINGER_OPEN_M
 
     @property
+    def release_latency_steps(self) -> int:
+        """Steps from a release command to the fingers starting to open."""
+        return round(self.release_latency_s / self.dt)
+
+    def opens_within(self, steps: int) -> bool:
+        """The fingers started to open, or start within ``steps`` steps (after a release)."""
+        return self._open_in is None or self._open_in <= steps
+
+    @property
     def release_pending(self) -> bool:
         """A release was commanded and the fingers have not started to open yet."""
         return self._open_in is not None

@@ -2,10 +2,17 @@
 
     build scene (robot + object + human) ─► sample the robot start pose, grasp,
     measure the load L ─► loop at the physics rate (1 kHz):
-        mj_step1 → human touch → agent → hand targets; the rig observes (camera,
-        observation) → policy → one RobotCommand (r_d, release) → controller + gripper
-        torques → mj_step2 → F/T → observer; the outcome watch (`trial.outcome`)
+        mj_step1 → [agent → hand targets, at the human's update rate] → the camera; the
+        rig's observation → policy → one RobotCommand (r_d, release) [at the policy's
+        rates] → controller + gripper torques → mj_step2 → F/T → observer → [what the
+        human feels, for its next update]; the outcome watch (`trial.outcome`)
     until the let-go + settle time, the participant's give-up (intervention) or the cap.
+
+Rates: the human senses and re-plans every `[agent] update_rate_hz` (200 Hz; 5 ms holds
+against its ≥ 50 ms time constants, see scenarios/behaviours.toml) and its command holds in
+`data.ctrl` in between; the policy is stepped only where one of its components is due
+(`Policy.rates_hz`, exact: between ticks a policy changes nothing); the ground truth
+(first contact, the firm-grasp label's window, drops) is taken every step.
 
 Ground truth comes from MuJoCo contacts (`handover_sim.human.labels`); the policy sees
 only the observer, proprioception, L and the camera. A diverging simulation (non-finite
@@ -31,6 +38,7 @@ from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
 from handover_sim.objects import add_object_body
 from handover_sim.objects.geometry import human_grasp_box
+from handover_sim.policy.interface import step_period
 from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
@@ -159,6 +167,15 @@ class Trial:
         rig, hand, agent, data, watch, result = self.rig, self.hand, self.agent, self.data, self.watch, self.result
         dt = rig.dt
         settings = self.settings
+        geoms = self.object_geoms
+        # The human senses and re-plans every `every` steps (its update rate, `[agent]
+        # update_rate_hz`); its command is held in `data.ctrl` in between. It acts at a
+        # step's start on what it felt at the end of the step before.
+        every = agent.c.update_period_steps
+        labels = _LabelWindow(watch, rig, settings, dt)
+        # The policy is stepped at the first step and every `period`-th (the periods of
+        # its components, `Policy.rates_hz`), building an Observation only then.
+        period = step_period(self.policy, dt)
         steps = 0
         last_behaviour = None
         events: list[str] = []
@@ -168,16 +185,14 @@ class Trial:
             steps += 1
             t = self.time_s = steps * dt
             rig.begin_step()
-            # The human acts on what it felt at the end of the last step (contact
-            # forces are only consistent after mj_step2).
-            hand.apply(agent.step(t, sense))
-            if recorder and agent.behaviour != last_behaviour:
-                last_behaviour = agent.behaviour
-                events.append(f"behaviour:{last_behaviour}")
-            obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
-            watch.force(obs.force_n)
+            if (steps - 1) % every == 0:
+                hand.apply(agent.step(t, sense))
+                if recorder and agent.behaviour != last_behaviour:
+                    last_behaviour = agent.behaviour
+                    events.append(f"behaviour:{last_behaviour}")
             action: Action | None = None
-            if hold is None:
+            if hold is None and (steps % period == 0 or steps == 1):
+                obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
                 action = self.policy.step(obs)
                 command = RobotCommand(action.reference_m, action.release)
                 rig.command(command)
@@ -186,21 +201,30 @@ class Trial:
                     watch.released(t)
                     if recorder:
                         events.append("release")
+            elif recorder:
+                self.observation = rig.observe(t, hand.palm_view)
             else:
-                rig.command(hold)
+                # The policy holds its last Action (the controller keeps r_d; once
+                # released the rig holds the arm); the camera still sees every step.
+                rig.camera.update(t, hand.palm_view)
+            watch.force(rig.interaction_force)
             rig.end_step()
-            sense = self.sense = hand.sense(self.object_id, t, object_geoms=self.object_geoms)
-            if watch.touched(t, sense) and recorder:
+            if steps % every == 0 or recorder:
+                # What the human feels now: the agent's input at its next update (and
+                # every step for a recorder's ground truth: the agent sees the same).
+                sense = self.sense = hand.sense(self.object_id, t, object_geoms=geoms)
+            # Ground truth every step, from the contacts.
+            if watch.touched(t, hand, geoms) and recorder:
                 events.append("first_contact")
             if watch.open_time_s is None:
-                if watch.first_contact_time_s is not None:
-                    # Every step from the first touch, so the label at the fingers'
-                    # opening averages the last 20 ms, touching or not.
+                if watch.first_contact_time_s is not None and labels.needed(t, hold is not None):
+                    # The label at the fingers' opening averages the last 20 ms of
+                    # contacts, touching or not: kept over the steps that can be in it.
                     watch.labeler.update(data)
                 if hold is None and steps % CHECK_EVERY == 0 and watch.object_lost(data, rig.state.position):
                     result.reason = "object knocked out of the gripper before any release"
                     break
-                if hold is not None and rig.let_go(self.object_geoms):
+                if hold is not None and rig.let_go(geoms):
                     watch.let_go(data, t)
                     if recorder:
                         events.append("fingers_open")
@@ -238,3 +262,21 @@ class Trial:
                             watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
                             drop.reason)
         return StepFrame(step, self.time_s, self.observation, action, diagnostics, robot, truth, xpos, xquat, events)
+
+
+class _LabelWindow:
+    """Which steps can fall in the firm-grasp label's window (the last `labeler.n` steps
+    before the let-go, or before the cap when the fingers are still to open): from the
+    first contact if the gripper opens sooner than that after a release, else once the
+    fingers open within the window (or the cap is that near). Updating the labeler at
+    more steps changes nothing (it keeps the last n), so the label is the one of an
+    update every step."""
+
+    def __init__(self, watch: OutcomeWatch, rig: RobotRig, settings, dt: float) -> None:
+        self.rig = rig
+        self.margin = watch.labeler.n + 2
+        self.always = rig.gripper.release_latency_steps <= self.margin
+        self.cap_s = settings.max_duration_s - self.margin * dt
+
+    def needed(self, t: float, released: bool) -> bool:
+        return self.always or t >= self.cap_s or (released and self.rig.gripper.opens_within(self.margin))

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from handover_sim.experiment.protocol import TrialSettings
-from handover_sim.human.hand import HumanHand, HumanSense
+from handover_sim.human.hand import HumanHand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
 from handover_sim.trial.result import TrialResult
 
@@ -78,9 +78,10 @@ class OutcomeWatch:
         if self.first_contact_time_s is not None:
             result.handover_time_s = t - self.first_contact_time_s
 
-    def touched(self, t: float, sense: HumanSense) -> bool:
-        """True at the first contact (the human's force on the object > CONTACT_FORCE_N)."""
-        if self.first_contact_time_s is None and sense.palm_n + sense.thumb_n + sense.finger_n > CONTACT_FORCE_N:
+    def touched(self, t: float, hand: HumanHand, object_geoms: set[int]) -> bool:
+        """True at the first contact (the human's force on the object > CONTACT_FORCE_N),
+        from this step's contacts."""
+        if self.first_contact_time_s is None and hand.felt_n(object_geoms) > CONTACT_FORCE_N:
             self.first_contact_time_s = t
             return True
         return False

@@ -205,6 +205,11 @@ class ActiveSensing(Policy):
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
 
+    def rates_hz(self) -> tuple[float, ...]:
+        # Between its clocks' ticks `step` returns the held target and changes nothing.
+        cfg = self.config
+        return cfg.contact_model_rate_hz, cfg.firmness_rate_hz, cfg.planner_rate_hz
+
     def _state_changed(self, t: float) -> None:
         """A component ran (or a subclass changed the state): the diagnostics are rebuilt."""
         self._time_s = t

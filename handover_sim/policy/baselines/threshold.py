@@ -85,6 +85,10 @@ class ThresholdPolicy(Policy):
             self._hold.update(obs)
         return Action(reference_m=self._hold.target.copy(), release=self._released)
 
+    def rates_hz(self) -> tuple[float, ...]:
+        # Between its clocks' ticks `step` returns the held target and changes nothing.
+        return self.config.decision_rate_hz, self.config.release_check_rate_hz
+
     @abc.abstractmethod
     def threshold_n(self) -> float:
         """The threshold ``fires`` compares the signal with (N), for diagnostics."""
