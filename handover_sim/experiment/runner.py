@@ -127,22 +127,32 @@ def run_protocol(
 
 def bench(args: Any) -> int:
     """`handover-sim bench protocol`: run an experiment from scratch and print its wall
-    time and the real-time factor (simulated / wall seconds) per trial."""
+    time, the CPU time of the run (this process and its workers), the real-time factor
+    (simulated / wall seconds) per trial and the success rate of each method (so a
+    speed change that moves results shows here too)."""
+    import os
     import tempfile
     import time
 
     with tempfile.TemporaryDirectory(prefix="handover-bench-") as tmp:
         out = args.out or str(Path(tmp) / "run")
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), os.times()
         table = run_protocol(args.experiment, out, workers=args.workers, record="none")
-        wall = time.perf_counter() - start
+        wall, cpu_end = time.perf_counter() - start, os.times()
+    cpu = sum(getattr(cpu_end, k) - getattr(cpu_start, k) for k in ("user", "system", "children_user",
+                                                                    "children_system"))
     rtf = table["real_time_factor"].astype(float)
     sim = table["sim_time_s"].astype(float)
+    trial_wall = table["wall_time_s"].astype(float)
     print(f"experiment {args.experiment}: {len(table)} trials, {sim.sum():.0f} simulated s, "
           f"{args.workers} workers")
-    print(f"wall time: {wall:.1f} s ({wall / 60:.1f} min; target for the paper protocol ≤ 10 min)")
+    print(f"CPU time: {cpu:.1f} s ({cpu / max(args.workers, 1):.1f} s per worker); trials' own wall time "
+          f"{trial_wall.sum():.1f} s in all")
     print(f"real-time factor per trial: mean {rtf.mean():.2f}, median {rtf.median():.2f}, min {rtf.min():.2f}")
     print(f"simulated seconds per trial: mean {sim.mean():.1f}, max {sim.max():.1f}")
+    rates = table.groupby("method")["outcome"].apply(lambda o: 100.0 * (o == "success").mean())
+    print("success: " + ", ".join(f"{method} {rate:.1f} %" for method, rate in rates.items()))
+    print(f"wall time (target for the paper protocol on 2 workers ≤ 90 s, issue 15): {wall:.1f} s")
     return 0
 
 
