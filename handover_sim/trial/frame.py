@@ -107,8 +107,9 @@ class StepFrame(NamedTuple):
     #: Step count (0 at the start) and simulated time (s).
     step: int
     time_s: float
-    #: What the policy saw this step, and what it answered (None once it has released:
-    #: the policy is no longer asked).
+    #: What the robot observed this step (what the policy was given, at its steps), and
+    #: what the policy answered (None at a step where it was not asked: between its
+    #: components' ticks, and once it has released).
     observation: Observation
     action: Action | None
     #: The policy's diagnostics after this step (None once released).
@@ -128,7 +129,11 @@ class StepFrame(NamedTuple):
 
 
 class Recorder(Protocol):
-    """Receives a trial's records as it runs (see the module docstring)."""
+    """Receives a trial's records as it runs (see the module docstring).
+
+    A recorder may also define ``wants(step) -> bool`` (asked after ``start``): the trial
+    then builds a frame only at the steps it wants, at every step with events, and at
+    the last step; without it, every step."""
 
     def start(self, info: TrialInfo, frame: StepFrame) -> None: ...
 

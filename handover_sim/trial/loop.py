@@ -181,6 +181,10 @@ class Trial:
         events: list[str] = []
         hold: RobotCommand | None = None  # the command once released (the rig holds the arm)
         sense = self.sense
+        wants = getattr(recorder, "wants", None) if recorder else None
+        delivered = 0
+        action: Action | None = None
+        observed = False
         while True:
             steps += 1
             t = self.time_s = steps * dt
@@ -191,7 +195,8 @@ class Trial:
                     last_behaviour = agent.behaviour
                     events.append(f"behaviour:{last_behaviour}")
             action: Action | None = None
-            if hold is None and (steps % period == 0 or steps == 1):
+            observed = hold is None and (steps % period == 0 or steps == 1)
+            if observed:
                 obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
                 action = self.policy.step(obs)
                 command = RobotCommand(action.reference_m, action.release)
@@ -201,17 +206,14 @@ class Trial:
                     watch.released(t)
                     if recorder:
                         events.append("release")
-            elif recorder:
-                self.observation = rig.observe(t, hand.palm_view)
             else:
                 # The policy holds its last Action (the controller keeps r_d; once
                 # released the rig holds the arm); the camera still sees every step.
                 rig.camera.update(t, hand.palm_view)
             watch.force(rig.interaction_force)
             rig.end_step()
-            if steps % every == 0 or recorder:
-                # What the human feels now: the agent's input at its next update (and
-                # every step for a recorder's ground truth: the agent sees the same).
+            if steps % every == 0:
+                # What the human feels now: the agent's input at its next update.
                 sense = self.sense = hand.sense(self.object_id, t, object_geoms=geoms)
             # Ground truth every step, from the contacts.
             if watch.touched(t, hand, geoms) and recorder:
@@ -230,11 +232,11 @@ class Trial:
                         events.append("fingers_open")
             else:
                 watch.drop.update(data, t)
-            if recorder:
-                # Frames only while a recorder listens: without one the loop copies nothing.
-                recorder.step(self._frame(steps, action, self.policy.diagnostics() if action is not None else None,
-                                          tuple(events)))
-                events.clear()
+            if recorder and (events or wants is None or wants(steps)):
+                # Frames only while a recorder listens, at the steps it reads: without one
+                # the loop copies nothing.
+                self._deliver(recorder, steps, action, observed, events)
+                delivered = steps
             if tick is not None:
                 tick()
             if steps % CHECK_EVERY == 0:
@@ -248,8 +250,22 @@ class Trial:
             if t >= settings.max_duration_s:
                 result.reason = f"no release within the {settings.max_duration_s:g} s cap"
                 break
+        if recorder and delivered != steps:
+            self._deliver(recorder, steps, action, observed, events)  # the last step, e.g. where the object rests
         self._check("the trial")
         watch.decide(data, t)
+
+    def _deliver(self, recorder: Recorder, steps: int, action: Action | None, observed: bool,
+                 events: list[str]) -> None:
+        """This step's frame to the recorder: what the human feels and what the robot
+        knows now (the same numbers the agent and the policy get at their steps)."""
+        t = self.time_s
+        self.sense = self.hand.sense(self.object_id, t, object_geoms=self.object_geoms)
+        if not observed:
+            self.observation = self.rig.observation(t, self.rig.camera.estimate)
+        diagnostics = self.policy.diagnostics() if action is not None else None
+        recorder.step(self._frame(steps, action, diagnostics, tuple(events)))
+        events.clear()
 
     def _frame(self, step: int, action: Action | None, diagnostics, events: tuple[str, ...]) -> StepFrame:
         """This step as a frozen frame (copies of everything that changes)."""

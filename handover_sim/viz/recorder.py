@@ -140,6 +140,11 @@ class TrialRecorder:
         self._last = frame
         self._record_pose(frame)
 
+    def wants(self, step: int) -> bool:
+        """The steps whose frames this recorder reads (the trial builds no other frame,
+        but those with events and the last)."""
+        return step % self._signal_every == 0 or step % self._pose_every == 0 or step % self._diag_every == 0
+
     def step(self, frame: StepFrame) -> None:
         k, t = frame.step, frame.time_s
         self._last = frame

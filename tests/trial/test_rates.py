@@ -105,3 +105,31 @@ def test_policy_rate_and_label_window_change_no_number(monkeypatch, method, obj,
     monkeypatch.setattr(loop._LabelWindow, "needed", lambda self, t, released: True)
     slow = _row(Trial(resolve_job(spec)))
     assert fast == slow
+
+
+def test_a_recorder_gets_the_frames_it_wants_and_changes_no_number(tmp_path):
+    from handover_sim.viz.recording import TrialRecorder
+
+    spec = _spec("mustard_bottle", "active_sensing", 1)
+    plain = _row(Trial(resolve_job(spec)))
+    steps: list[int] = []
+    events: list[int] = []
+
+    class Counting(TrialRecorder):
+        def step(self, frame):
+            steps.append(frame.step)
+            if frame.events:
+                events.append(frame.step)
+            super().step(frame)
+
+    recorder = Counting.to_file(tmp_path / "trial.rrd")
+    trial = Trial(resolve_job(spec))
+    recorded = trial.run(recorder).to_row()
+    for key in NONDETERMINISTIC_COLUMNS:
+        recorded.pop(key, None)
+    assert recorded == plain
+    last = round(trial.time_s / trial.rig.dt)
+    wanted = {k for k in range(1, last + 1) if recorder.wants(k)}
+    assert set(steps) == wanted | set(events) | {last}
+    assert len(steps) < 0.7 * last  # 500, 200 and 100 Hz of 1 kHz steps
+    assert events  # first contact, behaviours, release: delivered at their steps
