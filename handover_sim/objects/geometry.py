@@ -154,6 +154,13 @@ def human_grasp_box(obj: ObjectSpec) -> tuple[np.ndarray, np.ndarray]:
     The axis-aligned box around the ``human_grasp.parts`` (all parts if none named)
     clipped to the band ``z_min_m … z_max_m``: where the simulated hand should aim.
     """
+    centre, half = _human_grasp_box(obj)
+    return np.array(centre), np.array(half)
+
+
+@lru_cache(maxsize=64)
+def _human_grasp_box(obj: ObjectSpec) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """`human_grasp_box` once per object (it meshes every part)."""
     band = obj.human_grasp
     chosen = [
         mesh
@@ -166,7 +173,7 @@ def human_grasp_box(obj: ObjectSpec) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"{obj.name}: no part of the human grasp region lies in z {band.z_min_m}…{band.z_max_m}")
     allpts = np.vstack(points)
     lo, hi = allpts.min(axis=0), allpts.max(axis=0)
-    return (lo + hi) / 2, (hi - lo) / 2
+    return tuple(((lo + hi) / 2).tolist()), tuple(((hi - lo) / 2).tolist())
 
 
 def _clip_to_band(mesh: trimesh.Trimesh, z_lo: float, z_hi: float) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Sequence
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -70,11 +71,11 @@ def add_object_body(
     for part in obj.parts:
         _add_part_geom(child, body, obj, part)
     if visual:
-        mesh = visual_mesh(obj)
+        vertices, faces = _visual_lists(obj)
         child.add_mesh(
             name="_visual",
-            uservert=mesh.vertices.ravel().tolist(),
-            userface=mesh.faces.ravel().tolist(),
+            uservert=list(vertices),
+            userface=list(faces),
             # overlapping part shells: give MuJoCo a shell inertia it can always compute
             inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL,
         )
@@ -92,6 +93,14 @@ def add_object_body(
     attached = frame.attach_body(body, name_prefix, "")
     attached.name = name_prefix  # the unnamed child body keeps no name; give it the prefix
     return attached
+
+
+@lru_cache(maxsize=64)
+def _visual_lists(obj: ObjectSpec) -> tuple[tuple[float, ...], tuple[int, ...]]:
+    """The visual mesh's vertices and faces, flat, once per object (trimesh meshing is
+    6 ms of a trial's 14 ms build; the three methods' trials of one object share it)."""
+    mesh = visual_mesh(obj)
+    return tuple(mesh.vertices.ravel().tolist()), tuple(mesh.faces.ravel().tolist())
 
 
 def object_spec(obj: ObjectSpec, *, timestep_s: float = TIMESTEP_S, drop_m: float = 0.0) -> mujoco.MjSpec:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 from pathlib import Path
@@ -18,6 +19,13 @@ from handover_sim.viz.recorder import TrialRecorder
 __all__ = ["run_trial", "run_trial_row"]
 
 log = logging.getLogger(__name__)
+
+
+@functools.lru_cache(maxsize=1)
+def _versions_json() -> str:
+    """The package versions of this process as the row stores them (read once: 5.6 ms
+    of package metadata per call)."""
+    return json.dumps(package_versions(), sort_keys=True)
 
 
 def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult:
@@ -37,7 +45,7 @@ def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: 
         result = TrialResult(outcome="sim_error", reason=f"{type(err).__name__}: {err}")
     row = job.spec.to_row() | result.to_row()
     row |= {"weight_class": job.object.weight_class, "object_mass_kg": job.object.mass_kg,
-            "versions": json.dumps(package_versions(), sort_keys=True)}
+            "versions": _versions_json()}
     fingerprint, parts = job_fingerprints(job)
     row |= {"settings": json.dumps(settings_of(job), sort_keys=True), "fingerprint": fingerprint,
             "fingerprints": json.dumps(parts, sort_keys=True)}
