@@ -21,6 +21,8 @@ import numpy as np
 
 from handover_sim.robot import kernels
 from handover_sim.robot.controller_config import ControllerConfig
+from handover_sim.robot.fused import (GRIP_COMMAND, GRIP_GOAL, GRIP_OPEN_IN, GRIP_OPEN_M, GRIP_SIZE, GRIP_STEP,
+                                      gripper_step)
 from handover_sim.robot.model import FINGER_OPEN_M, ArmState, RobotIndex
 
 
@@ -54,6 +56,8 @@ class CartesianController:
         self._kp_rot = w * w
         self._kd_rot = 2.0 * config.orientation_damping_ratio * w
         self._gain_diag = np.array([self.damping] * 3 + [self._kd_rot] * 3)
+        #: The per-step scalars of `kernels.control_step`, as the fused rig step reads them.
+        self._gains = np.array([self._filter, self.k, self.v_max, self.damping, self._kp_rot])
         self._kn = config.nullspace_stiffness_nm_per_rad
         self._dn = config.nullspace_damping_nms_per_rad
         #: Filtered reference r, desired reference r_d, desired velocity u (world, m, m/s).
@@ -144,9 +148,46 @@ class Gripper:
         self.dt = float(model.opt.timestep)
         self.speed = speed_mps
         self.release_latency_s = release_latency_s
+        # The state as one vector (`fused.gripper_step` advances it, in the rig's fused
+        # step too): servo target, goal, steps until a pending release (−1: none), the
+        # target's move per step, the open half-opening.
+        self._state = np.zeros(GRIP_SIZE)
+        self._state[GRIP_OPEN_IN] = -1.0
+        self._state[GRIP_STEP] = self.speed * self.dt
+        self._state[GRIP_OPEN_M] = FINGER_OPEN_M
         self.command = FINGER_OPEN_M
         self.goal = FINGER_OPEN_M
-        self._open_in: int | None = None
+        left, right = (int(i) for i in index.finger_qpos)
+        self._left, self._right = slice(left, left + 1), slice(right, right + 1)
+        act = int(index.gripper_actuator)
+        self._act = slice(act, act + 1)
+
+    @property
+    def command(self) -> float:
+        """The servo target, half-opening per finger (m)."""
+        return float(self._state[GRIP_COMMAND])
+
+    @command.setter
+    def command(self, value: float) -> None:
+        self._state[GRIP_COMMAND] = value
+
+    @property
+    def goal(self) -> float:
+        """Where the servo target is moving (m): 0 squeezing, FINGER_OPEN_M opening."""
+        return float(self._state[GRIP_GOAL])
+
+    @goal.setter
+    def goal(self, value: float) -> None:
+        self._state[GRIP_GOAL] = value
+
+    @property
+    def _open_in(self) -> int | None:
+        steps = self._state[GRIP_OPEN_IN]
+        return None if steps < 0 else int(steps)
+
+    @_open_in.setter
+    def _open_in(self, steps: int | None) -> None:
+        self._state[GRIP_OPEN_IN] = -1.0 if steps is None else float(steps)
 
     def set_opening(self, data: mujoco.MjData, opening_m: float) -> None:
         """Place fingers and servo at an opening (m) instantly, e.g. at scene setup."""
@@ -184,13 +225,9 @@ class Gripper:
     @property
     def release_pending(self) -> bool:
         """A release was commanded and the fingers have not started to open yet."""
-        return self._open_in is not None
+        return self._state[GRIP_OPEN_IN] >= 0.0
 
     def apply(self, data: mujoco.MjData) -> None:
-        if self._open_in is not None:
-            self._open_in -= 1
-            if self._open_in <= 0:
-                self._start_opening(data)
-        step = self.speed * self.dt
-        self.command += min(max(self.goal - self.command, -step), step)
-        data.ctrl[self.index.gripper_actuator] = self.command
+        """One step: a pending release counts down (then the fingers start to open), the
+        servo target moves by at most `speed_mps`·dt towards the goal, into ``data.ctrl``."""
+        gripper_step(self._state, data.qpos[self._left], data.qpos[self._right], data.ctrl[self._act])

@@ -15,6 +15,7 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.errors import ModelError
 from handover_sim.physics import GRAVITY_M_PER_S2
+from handover_sim.robot.fused import arm_kinematics
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"fr3_joint{i}" for i in range(1, 8))
 ARM_ACTUATORS: tuple[str, ...] = tuple(f"fr3_torque{i}" for i in range(1, 8))
@@ -146,6 +147,17 @@ class ArmState:
             raise ModelError("the arm joints' dofs must be contiguous")
         dofs = slice(int(dof[0]), int(dof[0]) + 7)
         self._dofs = dofs
+        body = int(model.site_bodyid[index.tcp_site])
+        chain, b = set(), body
+        while b:
+            chain.update(range(model.body_dofadr[b], model.body_dofadr[b] + model.body_dofnum[b]))
+            b = int(model.body_parentid[b])
+        if not set(range(dofs.start, dofs.stop)) <= chain:
+            raise ModelError("the TCP must be moved by all seven arm joints")
+        # What `fused.arm_kinematics` reads (views into data): the arm dofs' cdof, the
+        # subtree com of the TCP body's root.
+        self._cdof = data.cdof[dofs]
+        self._root_com = data.subtree_com[model.body_rootid[body]]
         self._jac_full = np.zeros((6, model.nv))
         self._jacp = self._jac_full[:3]
         self._jacr = self._jac_full[3:]
@@ -178,9 +190,14 @@ class ArmState:
         self.payload_mass_kg = 0.0
 
     def update(self) -> None:
-        """Refresh after `mj_step1` (or `mj_forward`)."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.index.tcp_site)
-        np.matmul(self.jacobian, self.qvel, out=self.twist)
+        """Refresh after `mj_step1` (or `mj_forward`): Jacobian and twist (mj_jacSite's and
+        numpy's numbers, compiled: `fused.arm_kinematics`), the dynamics when due."""
+        arm_kinematics(self._cdof, self._root_com, self.position, self.qvel, self._jac_full, self._dofs.start,
+                       self.twist)
+        self.tick()
+
+    def tick(self) -> None:
+        """Count one step towards the next dynamics refresh (and refresh if it is due)."""
         if self._countdown == 0:
             self._update_dynamics()
             self._countdown = self.dynamics_period
@@ -192,11 +209,9 @@ class ArmState:
         self.update()
 
     def _update_dynamics(self) -> None:
-        # Only the arm joints move the TCP: solve with the other columns zeroed.
-        jac = self._jac_full.copy()
-        jac[:, : self._dofs.start] = 0.0
-        jac[:, self._dofs.stop :] = 0.0
-        mujoco.mj_solveM(self.model, self.data, self._minv_jt, jac)
+        # Only the arm joints move the TCP: the other columns of the Jacobian stay zero
+        # (`arm_kinematics` writes the arm's only).
+        mujoco.mj_solveM(self.model, self.data, self._minv_jt, self._jac_full)
         minv_jt = self._minv_jt[:, self._dofs].T
         jacobian = self.jacobian
         a = jacobian @ minv_jt

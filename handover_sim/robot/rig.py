@@ -8,6 +8,9 @@ One step, split so the human and the policy act on the state at the step's start
     end_step()    controller + gripper torques, mj_step2 (forces, F/T sensor,
                   integration), then the observer with the F/T reading
 
+The per-step arithmetic of the components runs in three compiled calls on one table of
+addresses (`handover_sim.robot.fused`), the same numbers as the components' own methods.
+
 The rig owns what a command means: the operational box and the wrist reach limit
 (`handover_sim.robot.limits`), the release (the arm holds where it is while the gripper
 opens after its latency), the camera, and the handover offset of the vision reach.
@@ -18,10 +21,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from handover_sim.robot import fused
 from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.controller import CartesianController, Gripper
 from handover_sim.robot.controller_config import ControllerConfig
-from handover_sim.sensing.observation import Observation
+from handover_sim.sensing.observation import Observation, observation_of
 from handover_sim.robot.limits import ReachLimits
 from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
@@ -64,9 +68,17 @@ class RobotRig:
         self.load_n = 0.0
         #: TCP minus the centre of the part the person takes (world, m; see Observation).
         self.handover_offset_m = np.zeros(3)
+        #: Latest F/T force on the gripper, world frame (N; the sensor's own vector).
+        self.ft_force_world = self.ft._world
+        # Peaks of the observer force at each step's start since the handover started
+        # (what that step's observation shows): magnitude, up, down, lateral (N).
+        self._peaks = np.zeros(4)
+        self._step = fused.StepTable(model, data, self.index, self.state, self.controller, self.gripper, self.ft,
+                                     self.observer, self._peaks)
+        self._table = self._step.table
         self._observing = False
-        #: Latest F/T force on the gripper, world frame (N).
-        self.ft_force_world = np.zeros(3)
+        # Λ_t as the observations show it: one read-only copy per dynamics refresh.
+        self._mass_version, self._mass = -1, self.state.lambda_t
         self._finger_mask = np.zeros(model.ngeom, bool)
         self._finger_mask[list(self.index.gripper_geoms)] = True
         self._finger_qpos = tuple(int(i) for i in self.index.finger_qpos)
@@ -76,7 +88,6 @@ class RobotRig:
         self.limits: ReachLimits | None = None
         #: True once a command released the object (latched).
         self.released = False
-        self._target = np.zeros(3)
 
     # --- setup -----------------------------------------------------------------------
     def set_posture(self, arm_qpos: np.ndarray) -> None:
@@ -130,6 +141,14 @@ class RobotRig:
         self._observing = True
         self.end_step()
 
+    @property
+    def _observing(self) -> bool:
+        return bool(self._table[fused.OBSERVING])
+
+    @_observing.setter
+    def _observing(self, on: bool) -> None:
+        self._step.set_flag(fused.OBSERVING, on)
+
     def start_handover(self, *, part_centre_m: np.ndarray, hand_position_m: np.ndarray, box_centre_m: np.ndarray,
                        box_half_extent_m: np.ndarray | None = None, time_s: float = 0.0) -> Observation:
         """After the grasp and the load measurement: fix the handover offset and the
@@ -145,6 +164,9 @@ class RobotRig:
         half = self.settings.workspace_half_extent_m if box_half_extent_m is None else box_half_extent_m
         self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
                                           half_extent_m=half, reach_m=self.settings.wrist_reach_m)
+        self._step.set_limits(self.limits)
+        self._peaks[:] = 0.0
+        self._step.set_flag(fused.PEAKS_ON, True)
         self.released = False
         self.ft.start_trial()
         self.camera.reset(time_s, hand_position_m)
@@ -153,20 +175,29 @@ class RobotRig:
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
-        self.state.update()
+        fused.begin_step(self._table)  # ArmState.update's kinematics; the force peaks
+        self.state.tick()
         return self.state
 
     def end_step(self) -> None:
-        self.controller.apply(self.state)
-        self.gripper.apply(self.data)
+        state, controller, observer = self.state, self.controller, self.observer
+        if controller._version != state.dynamics_version:
+            controller._fold_gains(state)
+        fused.before_physics(self._table)  # controller.apply(state), gripper.apply(data)
         mujoco.mj_step2(self.model, self.data)
-        self.ft_force_world = self.ft.force_world()
-        if self._observing:
-            self.observer.update(self.state, self.ft_force_world)
+        if not self.ft._plain:
+            self.ft.force_world()
+            if self._observing:
+                observer.update(state, self.ft_force_world)
+            return
+        if observer._version != state.dynamics_version and self._observing:
+            observer._refresh_map(state)  # what observer.update does first
+        while not fused.after_physics(self._table):  # ft.force_world(), observer.update(…)
+            self.ft.refill_noise()
 
     def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """The camera's update with the hand where it is now, then what the policy sees."""
-        return self.observation(time_s, self.camera.update(time_s, hand_position_m))
+        return self._observation(time_s, self.camera.update(time_s, hand_position_m))
 
     def command(self, command: RobotCommand) -> None:
         """This step's command. Before the release, r_d is kept within the reach limits;
@@ -174,15 +205,28 @@ class RobotRig:
         latency); after it, the arm holds and later commands change nothing."""
         if self.released:
             return
-        if self.limits is None:
-            self._target[:] = command.reference_m
-        else:
-            self.limits.apply(command.reference_m, self._target)
-        self.controller.set_target(self._target)
+        clipped = fused.clip_target(self._table, command.reference_m)  # into controller.target
+        if clipped:
+            if clipped < 0:  # not a 3-vector: numpy's own broadcasting and errors
+                target = np.zeros(3)
+                if self.limits is None:
+                    target[:] = command.reference_m
+                else:
+                    self.limits.apply(command.reference_m, target)
+                self.controller.set_target(target)
+            else:  # the wrist is at its reach or near it: the exact test decides
+                self.limits.within_reach(self.controller.target)
         if command.release:
             self.released = True
             self.controller.set_target(self.state.position.copy())
             self.gripper.open(self.data)
+
+    def force_peaks(self) -> tuple[float, float, float, float]:
+        """Peaks of the observer force f over the steps since `start_handover`, as each
+        step's observation shows it (taken at `begin_step`): (magnitude, up (+z), down (−z),
+        lateral) in N, each ≥ 0 (`trial.outcome.OutcomeWatch.force`'s numbers)."""
+        peak, up, down, lateral = self._peaks.tolist()
+        return peak, up, down, lateral
 
     def let_go(self, geoms: set[int]) -> bool:
         """After a release: the fingers have started to open and touch none of ``geoms``."""
@@ -235,16 +279,18 @@ class RobotRig:
         return self.observer.force
 
     def observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
+        """What the policy sees now, with the hand seen at ``hand_position_m`` (copied)."""
+        return self._observation(time_s, np.array(hand_position_m, dtype=float))
+
+    def _observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
+        # Fresh copies of what changes every step; Λ_t (refreshed every few steps) and the
+        # camera's estimate (a new array per frame, never written) are shared read-only.
         state = self.state
-        return Observation(
-            time_s=time_s,
-            position_m=state.position.copy(),
-            velocity_mps=state.velocity.copy(),
-            reference_m=self.controller.reference.copy(),
-            desired_velocity_mps=self.controller.desired_velocity.copy(),
-            force_n=self.observer.force.copy(),
-            load_n=self.load_n,
-            hand_position_m=np.array(hand_position_m, dtype=float),
-            operational_mass_kg=state.lambda_t.copy(),
-            handover_offset_m=self.handover_offset_m,
-        )
+        if self._mass_version != state.dynamics_version:
+            self._mass = state.lambda_t.copy()
+            self._mass.flags.writeable = False
+            self._mass_version = state.dynamics_version
+        controller = self.controller
+        return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
+                              controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
+                              hand_position_m, self._mass, self.handover_offset_m)

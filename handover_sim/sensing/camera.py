@@ -40,8 +40,11 @@ class HandCamera:
         self.estimate = self._measure(true_position)
 
     def _measure(self, true_position: np.ndarray) -> np.ndarray:
+        """One frame: a new array, read-only (observations share it until the next frame)."""
         noise = self.rng.normal(0.0, self.noise, 3) if self.noise > 0 else np.zeros(3)
-        return np.asarray(true_position, dtype=float) + noise
+        frame = np.asarray(true_position, dtype=float) + noise
+        frame.flags.writeable = False
+        return frame
 
     def update(self, time_s: float, true_position: np.ndarray) -> np.ndarray:
         """Capture when a frame is due, deliver frames whose latency has passed."""

@@ -28,12 +28,13 @@ import mujoco
 import numpy as np
 
 from handover_sim.robot import kernels
+from handover_sim.robot.fused import NOISE_BLOCK
 from handover_sim.robot.model import GRAVITY, RobotIndex
 from handover_sim.sensing.config import FTConfig
 
 __all__ = ["ForceTorqueSensor", "LoadMeter"]
 
-_NOISE_BLOCK = 1024
+_NOISE_BLOCK = NOISE_BLOCK
 
 
 class ForceTorqueSensor:
@@ -72,9 +73,12 @@ class ForceTorqueSensor:
         self._dropout_rng = rng.spawn(1)[0] if self._dropout_rate > 0 else None
         self._next_dropout_s = self._draw_gap(0.0)
         self._frozen_until_s = -math.inf
+        #: No fault configured: a reading is `kernels.force_world` alone (the rig's fused
+        #: step takes it then).
         self._plain = not (self._drifting or self._delay_steps or self._saturation > 0 or self._dropout_rate > 0)
-        #: Readings taken so far; reading k is taken k·dt after the first.
-        self.readings = 0
+        # Readings taken so far and the next noise row, as one int64 vector (the rig's
+        # fused step advances them).
+        self._counts = np.zeros(2, np.int64)
         #: Whether the latest reading is a frozen (dropped) one.
         self.dropped = False
         self._zero6 = np.zeros(6)
@@ -86,6 +90,23 @@ class ForceTorqueSensor:
         self.torque = self.wrench[3:]
         self._world = np.zeros(3)
 
+    @property
+    def readings(self) -> int:
+        """Readings taken so far; reading k is taken k·dt after the first."""
+        return int(self._counts[0])
+
+    @readings.setter
+    def readings(self, value: int) -> None:
+        self._counts[0] = value
+
+    @property
+    def _cursor(self) -> int:
+        return int(self._counts[1])
+
+    @_cursor.setter
+    def _cursor(self, value: int) -> None:
+        self._counts[1] = value
+
     def _draw_gap(self, after_s: float) -> float:
         if self._dropout_rng is None:
             return math.inf
@@ -95,12 +116,16 @@ class ForceTorqueSensor:
         if not self._noisy:
             return self._zero6
         if self._cursor == _NOISE_BLOCK:
-            self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6))
-            self._block *= self._sigma
-            self._cursor = 0
-        row = self._block[self._cursor]
-        self._cursor += 1
-        return row
+            self.refill_noise()
+        cursor = self._cursor
+        self._cursor = cursor + 1
+        return self._block[cursor]
+
+    def refill_noise(self) -> None:
+        """Draw the next block of noise rows (when the last one is used up)."""
+        self._block[:] = self.rng.standard_normal((_NOISE_BLOCK, 6))
+        self._block *= self._sigma
+        self._cursor = 0
 
     def start_trial(self) -> None:
         """The trial starts now (after the grasp and the load measurement): the drift

@@ -49,3 +49,28 @@ class Action:
     reference_m: np.ndarray
     #: Open the gripper now (latched by the trial once true).
     release: bool = False
+
+
+_new = object.__new__
+(_set_time, _set_position, _set_velocity, _set_reference, _set_desired, _set_force, _set_load, _set_hand, _set_mass,
+ _set_offset) = (Observation.__dict__[name].__set__ for name in Observation.__dataclass_fields__)
+
+
+def observation_of(time_s: float, position_m: np.ndarray, velocity_mps: np.ndarray, reference_m: np.ndarray,
+                   desired_velocity_mps: np.ndarray, force_n: np.ndarray, load_n: float, hand_position_m: np.ndarray,
+                   operational_mass_kg: np.ndarray, handover_offset_m: np.ndarray) -> Observation:
+    """``Observation(...)`` with these fields in this order, for the rig's 1 kHz step: the
+    slots set directly, without the frozen dataclass's ``__init__`` (ten
+    ``object.__setattr__`` calls). The instance is as frozen as any other."""
+    obs = _new(Observation)
+    _set_time(obs, time_s)
+    _set_position(obs, position_m)
+    _set_velocity(obs, velocity_mps)
+    _set_reference(obs, reference_m)
+    _set_desired(obs, desired_velocity_mps)
+    _set_force(obs, force_n)
+    _set_load(obs, load_n)
+    _set_hand(obs, hand_position_m)
+    _set_mass(obs, operational_mass_kg)
+    _set_offset(obs, handover_offset_m)
+    return obs

@@ -33,6 +33,8 @@ class MomentumObserver:
             raise ConfigError(f"observer gain must be > 0 1/s, got {gain_per_s!r}", field="observer.gain_per_s")
         self.gain = float(gain_per_s)
         self.dt = float(dt)
+        #: dt and K as the fused rig step reads them.
+        self._gains = np.array([self.dt, self.gain])
         self.force = np.zeros(3)
         self.mass = 0.0
         self._gripper_mass = 0.0
