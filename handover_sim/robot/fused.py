@@ -99,7 +99,8 @@ def _two_product(x: float, y: float) -> tuple[float, float]:
 
 @njit(cache=True)
 def _norm2(ax: float, ay: float, max_e: int) -> float:
-    """CPython's vector_norm (Modules/mathmodule.c) for two finite, non-negative numbers."""
+    """CPython's vector_norm (Modules/mathmodule.c) for two finite, non-negative numbers,
+    the larger normal, with frexp exponent ``max_e``."""
     scale = math.ldexp(1.0, -max_e)
     csum, frac1, frac2 = 1.0, 0.0, 0.0
     for x in (ax * scale, ay * scale):  # lossless scaling
@@ -119,10 +120,15 @@ def _norm2(ax: float, ay: float, max_e: int) -> float:
     return h / scale
 
 
+#: The smallest normal double: below it `python_hypot` leaves the answer to Python.
+_DBL_MIN = 2.2250738585072014e-308
+
+
 @njit(cache=True)
 def python_hypot(x: float, y: float) -> float:
-    """``math.hypot(x, y)`` bit for bit (CPython's own algorithm; libm's hypot can differ
-    in the last bit)."""
+    """``math.hypot(x, y)`` bit for bit when the larger of |x|, |y| is a normal number, 0,
+    inf or NaN (CPython's own algorithm; libm's hypot can differ in the last bit). For a
+    subnormal one it returns −1: CPython rounds those differently; ask it."""
     ax, ay = abs(x), abs(y)
     found_nan = ax != ax or ay != ay
     largest = 0.0
@@ -136,20 +142,20 @@ def python_hypot(x: float, y: float) -> float:
         return math.nan
     if largest == 0.0:
         return largest
-    max_e = math.frexp(largest)[1]
-    if max_e < -1023:  # subnormal: scale into the normal range first, as CPython does
-        tiny = 2.2250738585072014e-308
-        ax, ay, largest = ax / tiny, ay / tiny, largest / tiny
-        return tiny * _norm2(ax, ay, math.frexp(largest)[1])
-    return _norm2(ax, ay, max_e)
+    if largest < _DBL_MIN:
+        return -1.0
+    return _norm2(ax, ay, math.frexp(largest)[1])
 
 
 @njit(cache=True)
-def force_peaks(force: np.ndarray, peaks: np.ndarray) -> None:
+def force_peaks(force: np.ndarray, peaks: np.ndarray) -> bool:
     """Fold a force (world, N) into the peaks [magnitude, up (+z), down (−z), lateral]:
-    `trial.outcome.OutcomeWatch.force`'s numbers (max keeps the old value on ties/NaN)."""
+    `trial.outcome.OutcomeWatch.force`'s numbers (max keeps the old value on ties/NaN).
+    False, having done nothing, for a subnormal lateral part (`python_hypot`)."""
     fx, fy, fz = force[0], force[1], force[2]
     lateral = python_hypot(fx, fy)
+    if lateral < 0.0:
+        return False
     magnitude = math.sqrt(fz * fz + lateral * lateral)
     if magnitude > peaks[0]:
         peaks[0] = magnitude
@@ -159,6 +165,7 @@ def force_peaks(force: np.ndarray, peaks: np.ndarray) -> None:
         peaks[2] = -fz
     if lateral > peaks[3]:
         peaks[3] = lateral
+    return True
 
 
 # ------------------------------------------------------------------ the gripper
@@ -269,12 +276,14 @@ def _m(t: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def begin_step(t: np.ndarray) -> None:
-    """After mj_step1: `arm_kinematics`, then (once a handover started) the force peaks."""
+def begin_step(t: np.ndarray) -> bool:
+    """After mj_step1: `arm_kinematics`, then (once a handover started) the force peaks.
+    False when the peaks are left to Python this step (`force_peaks`)."""
     arm_kinematics(_m(t, A_CDOF, 7, 6), _v(t, A_COM, 3), _v(t, A_TCP_POS, 3), _v(t, A_QVEL, 7),
                    _m(t, A_JAC, 6, t[NV]), t[DOF0], _v(t, A_TWIST, 6))
     if t[PEAKS_ON]:
-        force_peaks(_v(t, A_OBS_FORCE, 3), _v(t, A_PEAKS, 4))
+        return force_peaks(_v(t, A_OBS_FORCE, 3), _v(t, A_PEAKS, 4))
+    return True
 
 
 @njit(cache=True)

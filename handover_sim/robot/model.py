@@ -17,6 +17,23 @@ from handover_sim.errors import ModelError
 from handover_sim.physics import GRAVITY_M_PER_S2
 from handover_sim.robot.fused import arm_kinematics
 
+_EYE7 = np.eye(7)
+
+
+def _numpy_inverse(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.inv(a)`` (float64): its own LAPACK kernel, called without the wrapper's
+    error-state context (half its cost on a 6×6); a singular matrix (all NaN out) goes
+    through ``np.linalg.inv`` again for its LinAlgError."""
+    out = _umath_linalg.inv(a, signature="d->d")
+    return out if out[0, 0] == out[0, 0] else np.linalg.inv(a)
+
+
+try:
+    from numpy.linalg import _umath_linalg
+    _inverse = _numpy_inverse
+except ImportError:  # a numpy without the private module: the public function
+    _inverse = np.linalg.inv
+
 ARM_JOINTS: tuple[str, ...] = tuple(f"fr3_joint{i}" for i in range(1, 8))
 ARM_ACTUATORS: tuple[str, ...] = tuple(f"fr3_torque{i}" for i in range(1, 8))
 FINGER_JOINTS: tuple[str, str] = ("finger_joint1", "finger_joint2")
@@ -183,6 +200,8 @@ class ArmState:
         #: both with the held object's mass added.
         self.lambda6 = np.eye(6)
         self.lambda_t = np.eye(3)
+        self._lambda6_diag = self.lambda6.reshape(-1)[0:15:7]  # (0, 0), (1, 1), (2, 2), views
+        self._lambda_t_diag = self.lambda_t.reshape(-1)[0:9:4]
         #: Dynamically consistent nullspace projector for torques, I − Jᵀ Λ₆ J M⁻¹ (7×7).
         self.nullspace = np.eye(7)
         #: Mass of the held object (kg, from the measured load L/g), taken as a point
@@ -215,13 +234,12 @@ class ArmState:
         minv_jt = self._minv_jt[:, self._dofs].T
         jacobian = self.jacobian
         a = jacobian @ minv_jt
-        self.lambda6[:] = np.linalg.inv(a)
-        self.nullspace[:] = np.eye(7) - jacobian.T @ (self.lambda6 @ minv_jt.T)
-        self.lambda_t[:] = np.linalg.inv(a[:3, :3])
+        self.lambda6[:] = _inverse(a)
+        self.nullspace[:] = _EYE7 - jacobian.T @ (self.lambda6 @ minv_jt.T)
+        self.lambda_t[:] = _inverse(a[:3, :3])
         payload = self.payload_mass_kg
-        for i in range(3):
-            self.lambda6[i, i] += payload
-            self.lambda_t[i, i] += payload
+        self._lambda6_diag += payload  # the translational diagonal, element by element
+        self._lambda_t_diag += payload
         self.dynamics_version += 1
 
 

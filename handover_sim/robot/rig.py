@@ -18,6 +18,8 @@ opens after its latency), the camera, and the handover offset of the vision reac
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -175,9 +177,19 @@ class RobotRig:
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
-        fused.begin_step(self._table)  # ArmState.update's kinematics; the force peaks
+        if not fused.begin_step(self._table):  # ArmState.update's kinematics; the force peaks
+            self._fold_peaks(self.observer.force)
         self.state.tick()
         return self.state
+
+    def _fold_peaks(self, force: np.ndarray) -> None:
+        """`fused.force_peaks` in Python (for the subnormal forces it leaves to math.hypot)."""
+        fx, fy, fz = force.tolist()
+        lateral = math.hypot(fx, fy)
+        peaks = self._peaks
+        peaks[0] = max(float(peaks[0]), math.sqrt(fz * fz + lateral * lateral))
+        peaks[1], peaks[2] = max(float(peaks[1]), fz), max(float(peaks[2]), -fz)
+        peaks[3] = max(float(peaks[3]), lateral)
 
     def end_step(self) -> None:
         state, controller, observer = self.state, self.controller, self.observer

@@ -40,6 +40,7 @@ class MomentumObserver:
         self._gripper_mass = 0.0
         self._com_offset = np.zeros(3)
         self._momentum_map = np.zeros((3, 7))
+        self._skew = np.zeros((3, 3))  # [R c]×, refreshed with the map
         self._version = -1
         # Σ (F_FT + m g + r) dt + p(0): the residual is K (p − this).
         self._reference = np.zeros(3)
@@ -57,8 +58,9 @@ class MomentumObserver:
         np.matmul(self._momentum_map, state.qvel, out=self._reference)
 
     def _refresh_map(self, state: ArmState) -> None:
-        cx, cy, cz = state.rotation @ self._com_offset
-        skew = np.array([[0.0, -cz, cy], [cz, 0.0, -cx], [-cy, cx, 0.0]])
+        cx, cy, cz = (state.rotation @ self._com_offset).tolist()
+        skew = self._skew
+        skew[0, 1], skew[0, 2], skew[1, 0], skew[1, 2], skew[2, 0], skew[2, 1] = -cz, cy, cz, -cx, -cy, cx
         jac = state.jacobian
         self._momentum_map[:] = self.mass * jac[:3] - self._gripper_mass * (skew @ jac[3:])
         self._version = state.dynamics_version

@@ -175,7 +175,6 @@ class Trial:
                 last_behaviour = agent.behaviour
                 events.append(f"behaviour:{last_behaviour}")
             obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
-            watch.force(obs.force_n)
             action: Action | None = None
             if hold is None:
                 action = self.policy.step(obs)
@@ -225,6 +224,8 @@ class Trial:
                 result.reason = f"no release within the {settings.max_duration_s:g} s cap"
                 break
         self._check("the trial")
+        # The peaks of f as each step's observation showed it (kept by the rig).
+        watch.peak_n, watch.peak_up_n, watch.peak_down_n, watch.peak_lateral_n = rig.force_peaks()
         watch.decide(data, t)
 
     def _frame(self, step: int, action: Action | None, diagnostics, events: tuple[str, ...]) -> StepFrame:
