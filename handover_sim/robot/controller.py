@@ -101,10 +101,10 @@ class CartesianController:
         jac = state.jacobian
         task = jac.T @ state.lambda6
         null = state.nullspace
-        self._w[:, 0:6] = task
-        self._w[:, 6:13] = -self._kn * null
-        self._w[:, 13:20] = -(task * self._gain_diag) @ jac - self._dn * null
-        self._c[:] = self._kn * (null @ self.posture) + self.load_n * jac[2]
+        # W = [task | −K_n N | −(task G) J − D_n N], c = K_n N q₀ + L J_z: numpy's products,
+        # the elementwise rest compiled (the same operations).
+        kernels.fold_gains(task, null, -(task * self._gain_diag) @ jac, null @ self.posture, jac[2], self._kn,
+                           self._dn, self.load_n, self._w, self._c)
         self._version = state.dynamics_version
 
     def apply(self, state: ArmState) -> None:

@@ -200,7 +200,10 @@ A_GRIP_CTRL, A_FINGER_L, A_FINGER_R, A_FT_RAW, A_JAC, NV, DOF0, A_TWIST, A_PEAKS
 PEAKS_ON, A_TARGET, A_REFERENCE, A_DESIRED, A_ORIENT, A_W, A_C, A_Z, A_CTRL_GAINS = range(18, 27)
 A_GRIPPER, FT_NOISY, A_FT_BLOCK, A_FT_COUNT, A_FT_BIAS, A_FT_WRENCH, A_FT_WORLD, A_ZERO6 = range(27, 35)
 OBSERVING, A_OBS_FORCE, A_OBS_REF, A_OBS_WDT, A_OBS_MAP, A_OBS_GAINS, A_LIMITS, LIMITS_ON = range(35, 43)
-TABLE_SIZE = 43
+A_ARM_CLOCK = 43
+TABLE_SIZE = 44
+#: What `begin_step` leaves to Python (bits of its answer).
+DYNAMICS_DUE, PEAKS_TO_PYTHON = 1, 2
 #: Layout of the limits vector: box low, box high, shoulder, wrist − TCP, reach.
 LIM_LO, LIM_HI, LIM_SHOULDER, LIM_WRIST, LIM_REACH, LIM_SIZE = 0, 3, 6, 9, 12, 13
 #: Relative margin of `clip_target`'s reach test: within it the exact (numpy) test decides.
@@ -246,9 +249,10 @@ class StepTable:
         for slot, array in views.items():
             self.table[slot] = _address(array)
         self.table[A_FT_COUNT] = _address(ft._counts, np.int64)
+        self.table[A_ARM_CLOCK] = _address(state._clock, np.int64)
         self.table[NV], self.table[DOF0] = model.nv, d0
         self.table[FT_NOISY] = int(ft._noisy)
-        self._keep = (views, ft._counts)
+        self._keep = (views, ft._counts, state._clock)
 
     def set_flag(self, slot: int, on: bool) -> None:
         self.table[slot] = int(on)
@@ -276,14 +280,22 @@ def _m(t: np.ndarray, slot: int, rows: int, cols: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def begin_step(t: np.ndarray) -> bool:
-    """After mj_step1: `arm_kinematics`, then (once a handover started) the force peaks.
-    False when the peaks are left to Python this step (`force_peaks`)."""
+def begin_step(t: np.ndarray) -> int:
+    """After mj_step1: `arm_kinematics`, the count towards the next dynamics refresh
+    (`ArmState.tick`) and, once a handover started, the force peaks. Returns what is left
+    to Python: DYNAMICS_DUE (call `ArmState.tick`, which refreshes), PEAKS_TO_PYTHON
+    (fold this force in Python: `force_peaks`)."""
     arm_kinematics(_m(t, A_CDOF, 7, 6), _v(t, A_COM, 3), _v(t, A_TCP_POS, 3), _v(t, A_QVEL, 7),
                    _m(t, A_JAC, 6, t[NV]), t[DOF0], _v(t, A_TWIST, 6))
-    if t[PEAKS_ON]:
-        return force_peaks(_v(t, A_OBS_FORCE, 3), _v(t, A_PEAKS, 4))
-    return True
+    left = 0
+    clock = carray(_i64_at(t[A_ARM_CLOCK]), 1)
+    if clock[0] == 0:
+        left |= DYNAMICS_DUE
+    else:
+        clock[0] -= 1
+    if t[PEAKS_ON] and not force_peaks(_v(t, A_OBS_FORCE, 3), _v(t, A_PEAKS, 4)):
+        left |= PEAKS_TO_PYTHON
+    return left
 
 
 @njit(cache=True)

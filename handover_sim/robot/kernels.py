@@ -101,6 +101,20 @@ def control_step(
 
 
 @njit(cache=True)
+def fold_gains(task: np.ndarray, null: np.ndarray, coupled: np.ndarray, null_posture: np.ndarray,
+               jac_z: np.ndarray, kn: float, dn: float, load: float, w: np.ndarray, c: np.ndarray) -> None:
+    """The elementwise part of `CartesianController._fold_gains` (its matrix products stay
+    numpy's): W = [task | −K_n N | coupled − D_n N], c = K_n (N q₀) + L J_z."""
+    for i in range(7):
+        for j in range(6):
+            w[i, j] = task[i, j]
+        for j in range(7):
+            w[i, 6 + j] = -kn * null[i, j]
+            w[i, 13 + j] = coupled[i, j] - dn * null[i, j]
+        c[i] = kn * null_posture[i] + load * jac_z[i]
+
+
+@njit(cache=True)
 def force_world(raw: np.ndarray, noise: np.ndarray, bias: np.ndarray, site_rotation: np.ndarray,
                 wrench: np.ndarray, out: np.ndarray) -> None:
     """F/T reading + noise (+ force bias) into `wrench` (site frame); the force part

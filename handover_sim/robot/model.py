@@ -180,7 +180,9 @@ class ArmState:
         self._jacr = self._jac_full[3:]
         self._minv_jt = np.zeros((6, model.nv))
         self.dynamics_period = dynamics_period
-        self._countdown = 0
+        # Steps until the next dynamics refresh, as an int64 vector (the rig's fused step
+        # counts it down).
+        self._clock = np.zeros(1, np.int64)
         #: Times the dynamics (Λ, nullspace) were recomputed.
         self.dynamics_version = 0
         #: Arm joint positions and velocities (7,), views into data.
@@ -217,14 +219,15 @@ class ArmState:
 
     def tick(self) -> None:
         """Count one step towards the next dynamics refresh (and refresh if it is due)."""
-        if self._countdown == 0:
+        clock = self._clock
+        if clock[0] == 0:
             self._update_dynamics()
-            self._countdown = self.dynamics_period
-        self._countdown -= 1
+            clock[0] = self.dynamics_period
+        clock[0] -= 1
 
     def refresh(self) -> None:
         """Recompute everything now, including the dynamics (e.g. after a reset)."""
-        self._countdown = 0
+        self._clock[0] = 0
         self.update()
 
     def _update_dynamics(self) -> None:

@@ -177,9 +177,12 @@ class RobotRig:
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
-        if not fused.begin_step(self._table):  # ArmState.update's kinematics; the force peaks
-            self._fold_peaks(self.observer.force)
-        self.state.tick()
+        left = fused.begin_step(self._table)  # ArmState.update (but a due refresh); the force peaks
+        if left:
+            if left & fused.PEAKS_TO_PYTHON:
+                self._fold_peaks(self.observer.force)
+            if left & fused.DYNAMICS_DUE:
+                self.state.tick()
         return self.state
 
     def _fold_peaks(self, force: np.ndarray) -> None:
@@ -209,7 +212,21 @@ class RobotRig:
 
     def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """The camera's update with the hand where it is now, then what the policy sees."""
-        return self._observation(time_s, self.camera.update(time_s, hand_position_m))
+        estimate = self.camera.update(time_s, hand_position_m)
+        # Fresh copies of what changes every step; Λ_t (refreshed every few steps) and the
+        # camera's estimate (a new array per frame, never written) are shared read-only.
+        state = self.state
+        if self._mass_version != state.dynamics_version:
+            self._share_mass()
+        controller = self.controller
+        return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
+                              controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
+                              estimate, self._mass, self.handover_offset_m)
+
+    def _share_mass(self) -> None:
+        self._mass = self.state.lambda_t.copy()
+        self._mass.flags.writeable = False
+        self._mass_version = self.state.dynamics_version
 
     def command(self, command: RobotCommand) -> None:
         """This step's command. Before the release, r_d is kept within the reach limits;
@@ -292,17 +309,10 @@ class RobotRig:
 
     def observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """What the policy sees now, with the hand seen at ``hand_position_m`` (copied)."""
-        return self._observation(time_s, np.array(hand_position_m, dtype=float))
-
-    def _observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
-        # Fresh copies of what changes every step; Λ_t (refreshed every few steps) and the
-        # camera's estimate (a new array per frame, never written) are shared read-only.
         state = self.state
         if self._mass_version != state.dynamics_version:
-            self._mass = state.lambda_t.copy()
-            self._mass.flags.writeable = False
-            self._mass_version = state.dynamics_version
+            self._share_mass()
         controller = self.controller
         return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
                               controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
-                              hand_position_m, self._mass, self.handover_offset_m)
+                              np.array(hand_position_m, dtype=float), self._mass, self.handover_offset_m)
