@@ -19,7 +19,7 @@ import math
 import mujoco
 import numpy as np
 
-from handover_sim.robot import kernels
+from handover_sim.robot import fused
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.robot.fused import (GRIP_COMMAND, GRIP_GOAL, GRIP_OPEN_IN, GRIP_OPEN_M, GRIP_SIZE, GRIP_STEP,
                                       gripper_step)
@@ -56,7 +56,7 @@ class CartesianController:
         self._kp_rot = w * w
         self._kd_rot = 2.0 * config.orientation_damping_ratio * w
         self._gain_diag = np.array([self.damping] * 3 + [self._kd_rot] * 3)
-        #: The per-step scalars of `kernels.control_step`, as the fused rig step reads them.
+        #: The per-step scalars of `fused.control_step`, as the fused rig step reads them.
         self._gains = np.array([self._filter, self.k, self.v_max, self.damping, self._kp_rot])
         self._kn = config.nullspace_stiffness_nm_per_rad
         self._dn = config.nullspace_damping_nms_per_rad
@@ -103,16 +103,16 @@ class CartesianController:
         null = state.nullspace
         # W = [task | −K_n N | −(task G) J − D_n N], c = K_n N q₀ + L J_z: numpy's products,
         # the elementwise rest compiled (the same operations).
-        kernels.fold_gains(task, null, -(task * self._gain_diag) @ jac, null @ self.posture, jac[2], self._kn,
+        fused.fold_gains(task, null, -(task * self._gain_diag) @ jac, null @ self.posture, jac[2], self._kn,
                            self._dn, self.load_n, self._w, self._c)
         self._version = state.dynamics_version
 
     def apply(self, state: ArmState) -> None:
         """Advance the reference filter one step and write the 7 joint torques (N·m)
-        into ``data.ctrl`` (the arithmetic is `kernels.control_step`)."""
+        into ``data.ctrl`` (the arithmetic is `fused.control_step`)."""
         if self._version != state.dynamics_version:
             self._fold_gains(state)
-        kernels.control_step(
+        fused.control_step(
             self.target, self.reference, self.desired_velocity, state.position, self.orientation,
             state.rotation, state.qpos, state.qvel, self._w, self._c, self._bias, self._z, self._ctrl,
             self._filter, self.k, self.v_max, self.damping, self._kp_rot,

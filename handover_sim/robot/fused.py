@@ -1,20 +1,22 @@
-"""The robot's 1 kHz step in three compiled calls (`handover_sim.robot.rig.RobotRig`).
+"""The robot's per-step arithmetic, compiled, and the rig's 1 kHz step in three calls
+(`handover_sim.robot.rig.RobotRig`):
 
-    begin_step       after mj_step1: TCP Jacobian and twist (ArmState), the peaks of the
-                     observer force the policy is about to see
-    before_physics   before mj_step2: controller torques (`kernels.control_step`), gripper
+    begin_step       after mj_step1: TCP Jacobian and twist (`ArmState`), the dynamics
+                     countdown, the peaks of the observer force the policy is about to see
+    before_physics   before mj_step2: controller torques (`control_step`), the gripper
     after_physics    after mj_step2: F/T reading (no faults), momentum observer update
 
-plus `clip_target` for a command's reach limits. The arithmetic is the components' own
-(`kernels`, `ArmState`, `Gripper`, `ForceTorqueSensor`, `MomentumObserver`), bit for bit:
-only the Python calls between them are gone.
+plus `clip_target` for a command's reach limits. Each is the components' own arithmetic
+(`CartesianController`, `Gripper`, `ForceTorqueSensor`, `MomentumObserver`, which call
+the same kernels one by one), bit for bit; only the Python between them is gone. All of
+it is in this one file because numba's cache is per file: a cached function does not see
+a change to another file's function it calls.
 
-Why a table of addresses: a numba call costs ~50 ns per array argument (unboxing), and a
-step touches ~40 arrays (MuJoCo's and the components'). `StepTable` holds, once, the
-address of each (every one of them lives as long as the rig and is only ever written in
-place) plus a few integers and flags; each kernel takes the table alone and views the
-memory with `carray`. The components keep owning their arrays and their own per-call
-methods (used outside the rig and by the tests).
+Why a table of addresses (`step_table.StepTable`): a numba call costs ~50 ns per array
+argument and a step touches ~40 arrays (MuJoCo's and the components'), each living as
+long as the rig and only ever written in place. The table holds their addresses once,
+plus a few integers and flags; a step kernel takes the table alone and views the memory
+with `carray`.
 """
 
 from __future__ import annotations
@@ -26,28 +28,24 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
-from handover_sim.robot import kernels
-
-__all__ = ["NOISE_BLOCK", "StepTable", "arm_kinematics", "python_hypot"]
+__all__ = ["NOISE_BLOCK", "arm_kinematics", "control_step", "fold_gains", "force_world", "observer_step",
+           "python_hypot", "rotation_error"]
 
 #: F/T noise rows drawn per refill (`ForceTorqueSensor`).
 NOISE_BLOCK = 1024
 
 
-@intrinsic
-def _f64_at(typingctx, address):
-    """The float64 pointer at an integer address."""
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
-    return types.CPointer(types.float64)(types.int64), codegen
+def _pointer_at(kind):
+    @intrinsic
+    def at(typingctx, address):
+        """The pointer to `kind` at an integer address."""
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(kind)))
+        return types.CPointer(kind)(types.int64), codegen
+    return at
 
 
-@intrinsic
-def _i64_at(typingctx, address):
-    """The int64 pointer at an integer address."""
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-    return types.CPointer(types.int64)(types.int64), codegen
+_f64_at, _i64_at = _pointer_at(types.float64), _pointer_at(types.int64)
 
 
 @intrinsic
@@ -60,20 +58,140 @@ def _fma(typingctx, a, b, c):
     return types.float64(types.float64, types.float64, types.float64), codegen
 
 
+# ------------------------------------------------------------------ controller and sensing
+@njit(cache=True)
+def _mat2quat(m: np.ndarray, q: np.ndarray) -> None:
+    """Unit quaternion (w, x, y, z) of a 3×3 rotation matrix (MuJoCo's mju_mat2Quat)."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        q[0] = 0.5 * math.sqrt(1.0 + trace)
+        q[1] = 0.25 * (m[2, 1] - m[1, 2]) / q[0]
+        q[2] = 0.25 * (m[0, 2] - m[2, 0]) / q[0]
+        q[3] = 0.25 * (m[1, 0] - m[0, 1]) / q[0]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        q[1] = 0.5 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q[0] = 0.25 * (m[2, 1] - m[1, 2]) / q[1]
+        q[2] = 0.25 * (m[0, 1] + m[1, 0]) / q[1]
+        q[3] = 0.25 * (m[0, 2] + m[2, 0]) / q[1]
+    elif m[1, 1] > m[2, 2]:
+        q[2] = 0.5 * math.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2])
+        q[0] = 0.25 * (m[0, 2] - m[2, 0]) / q[2]
+        q[1] = 0.25 * (m[0, 1] + m[1, 0]) / q[2]
+        q[3] = 0.25 * (m[1, 2] + m[2, 1]) / q[2]
+    else:
+        q[3] = 0.5 * math.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2])
+        q[0] = 0.25 * (m[1, 0] - m[0, 1]) / q[3]
+        q[1] = 0.25 * (m[0, 2] + m[2, 0]) / q[3]
+        q[2] = 0.25 * (m[1, 2] + m[2, 1]) / q[3]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for i in range(4):
+        q[i] /= norm
+
+
+@njit(cache=True)
+def rotation_error(target: np.ndarray, current: np.ndarray, out: np.ndarray) -> None:
+    """Rotation vector (world) of R_d Rᵀ: the rotation taking `current` to `target`
+    (as MuJoCo's mju_mulMatMatT → mju_mat2Quat → mju_quat2Vel with dt = 1)."""
+    rel = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            rel[i, j] = target[i, 0] * current[j, 0] + target[i, 1] * current[j, 1] + target[i, 2] * current[j, 2]
+    q = np.empty(4)
+    _mat2quat(rel, q)
+    sin_half = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if sin_half < 1e-15:
+        out[0] = out[1] = out[2] = 0.0
+        return
+    angle = 2.0 * math.atan2(sin_half, q[0])
+    if angle > math.pi:
+        angle -= 2.0 * math.pi
+    for i in range(3):
+        out[i] = q[i + 1] / sin_half * angle
+
+
+@njit(cache=True)
+def control_step(
+    target: np.ndarray, reference: np.ndarray, desired: np.ndarray, position: np.ndarray,
+    orientation: np.ndarray, rotation: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+    w: np.ndarray, c: np.ndarray, bias: np.ndarray, z: np.ndarray, ctrl: np.ndarray,
+    filter_gain: float, k: float, v_max: float, damping: float, kp_rot: float,
+) -> None:
+    """One controller step (see `handover_sim.robot.controller`): reference filter, clipped
+    desired velocity, orientation error, τ = W z + c + b written into `ctrl`."""
+    norm2 = 0.0
+    for i in range(3):
+        reference[i] += filter_gain * (target[i] - reference[i])  # eq. (reference-dynamics)
+        desired[i] = k * (reference[i] - position[i])
+        norm2 += desired[i] * desired[i]
+    if norm2 > v_max * v_max:  # eq. (velocity-dynamics)
+        scale = v_max / math.sqrt(norm2)
+        for i in range(3):
+            desired[i] *= scale
+    error = np.empty(3)
+    rotation_error(orientation, rotation, error)
+    for i in range(3):
+        z[i] = damping * desired[i]
+        z[3 + i] = kp_rot * error[i]
+    for i in range(7):
+        z[6 + i] = qpos[i]
+        z[13 + i] = qvel[i]
+    for i in range(7):
+        total = c[i] + bias[i]
+        for j in range(20):
+            total += w[i, j] * z[j]
+        ctrl[i] = total
+
+
+@njit(cache=True)
+def fold_gains(task: np.ndarray, null: np.ndarray, coupled: np.ndarray, null_posture: np.ndarray,
+               jac_z: np.ndarray, kn: float, dn: float, load: float, w: np.ndarray, c: np.ndarray) -> None:
+    """The elementwise part of `CartesianController._fold_gains` (its matrix products stay
+    numpy's): W = [task | −K_n N | coupled − D_n N], c = K_n (N q₀) + L J_z."""
+    for i in range(7):
+        for j in range(6):
+            w[i, j] = task[i, j]
+        for j in range(7):
+            w[i, 6 + j] = -kn * null[i, j]
+            w[i, 13 + j] = coupled[i, j] - dn * null[i, j]
+        c[i] = kn * null_posture[i] + load * jac_z[i]
+
+
+@njit(cache=True)
+def force_world(raw: np.ndarray, noise: np.ndarray, bias: np.ndarray, site_rotation: np.ndarray,
+                wrench: np.ndarray, out: np.ndarray) -> None:
+    """F/T reading + noise (+ force bias) into `wrench` (site frame); the force part
+    rotated into the world frame into `out`."""
+    for i in range(6):
+        wrench[i] = raw[i] + noise[i]
+    for i in range(3):
+        wrench[i] += bias[i]
+    for i in range(3):
+        out[i] = site_rotation[i, 0] * wrench[0] + site_rotation[i, 1] * wrench[1] + site_rotation[i, 2] * wrench[2]
+
+
+@njit(cache=True)
+def observer_step(force_world: np.ndarray, force: np.ndarray, reference: np.ndarray, weight_dt: np.ndarray,
+                  momentum_map: np.ndarray, qvel: np.ndarray, dt: float, gain: float) -> None:
+    """Momentum observer step: reference += dt (F_FT + r) + m g dt; r = K (P q̇ − reference)."""
+    for i in range(3):
+        reference[i] += dt * (force_world[i] + force[i]) + weight_dt[i]
+    for i in range(3):
+        momentum = 0.0
+        for j in range(7):
+            momentum += momentum_map[i, j] * qvel[j]
+        force[i] = gain * (momentum - reference[i])
+
+
 # ------------------------------------------------------------------ arm kinematics
 @njit(cache=True)
 def arm_kinematics(cdof: np.ndarray, com: np.ndarray, point: np.ndarray, qvel: np.ndarray, jac: np.ndarray,
                    dof0: int, twist: np.ndarray) -> None:
-    """The arm's columns of the TCP Jacobian into ``jac`` (6×nv, linear rows first) and the
-    twist J q̇ into ``twist``.
-
-    The Jacobian is MuJoCo's mj_jac (mj_jacSite) for the arm dofs, the same operations:
-    rotation rows cdof[0:3], translation rows cdof[3:6] + cdof[0:3] × (point − subtree com
-    of the root). The other columns are left as they are (zero: only the arm moves the TCP).
-    The twist is numpy's ``jacobian @ qvel`` as OpenBLAS's dgemv_t computes it for 7
-    columns (a 4-wide block, its products summed as (p0 + p2) + (p1 + p3), then the tail
-    a4x4 + a5x5 + a6x6 with its products fused as C compiles it), so the bits are numpy's;
-    `tests/robot/test_fused.py` checks both against MuJoCo and numpy."""
+    """The arm's columns of the TCP Jacobian into ``jac`` (6×nv, linear rows first; the
+    others stay zero) and the twist J q̇ into ``twist``. The Jacobian is mj_jacSite's
+    operations (rotation rows cdof[0:3], translation rows cdof[3:6] + cdof[0:3] × (point −
+    root subtree com)); the twist is numpy's ``jacobian @ qvel`` as OpenBLAS's dgemv_t sums
+    7 columns (a 4-wide block as (p0 + p2) + (p1 + p3), then a4x4 + a5x5 + a6x6 with C's
+    fused multiply-adds). `tests/robot/test_fused.py` checks both bit for bit."""
     o0, o1, o2 = point[0] - com[0], point[1] - com[1], point[2] - com[2]
     for i in range(7):
         a0, a1, a2 = cdof[i, 0], cdof[i, 1], cdof[i, 2]
@@ -92,25 +210,21 @@ def arm_kinematics(cdof: np.ndarray, com: np.ndarray, point: np.ndarray, qvel: n
 
 # ------------------------------------------------------------------ the force peaks
 @njit(cache=True)
-def _two_product(x: float, y: float) -> tuple[float, float]:
-    z = x * y
-    return z, _fma(x, y, -z)
-
-
-@njit(cache=True)
 def _norm2(ax: float, ay: float, max_e: int) -> float:
     """CPython's vector_norm (Modules/mathmodule.c) for two finite, non-negative numbers,
     the larger normal, with frexp exponent ``max_e``."""
     scale = math.ldexp(1.0, -max_e)
     csum, frac1, frac2 = 1.0, 0.0, 0.0
     for x in (ax * scale, ay * scale):  # lossless scaling
-        hi, lo = _two_product(x, x)
+        hi = x * x
+        lo = _fma(x, x, -hi)  # the exact square is hi + lo
         total = csum + hi  # fast two-sum, lossless
         frac2 += (csum - total) + hi
         csum = total
         frac1 += lo
     h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _two_product(-h, h)
+    hi = -h * h
+    lo = _fma(-h, h, -hi)
     total = csum + hi
     frac2 += (csum - total) + hi
     csum = total
@@ -131,11 +245,8 @@ def python_hypot(x: float, y: float) -> float:
     subnormal one it returns −1: CPython rounds those differently; ask it."""
     ax, ay = abs(x), abs(y)
     found_nan = ax != ax or ay != ay
-    largest = 0.0
-    if ax > largest:
-        largest = ax
-    if ay > largest:
-        largest = ay
+    largest = ax if ax > 0.0 else 0.0  # CPython's max loop from 0.0: NaN never the largest
+    largest = ay if ay > largest else largest
     if math.isinf(largest):
         return largest
     if found_nan:
@@ -210,65 +321,6 @@ LIM_LO, LIM_HI, LIM_SHOULDER, LIM_WRIST, LIM_REACH, LIM_SIZE = 0, 3, 6, 9, 12, 1
 REACH_MARGIN = 1e-9
 
 
-def _address(array: np.ndarray, dtype=np.float64) -> int:
-    if array.dtype != dtype or not array.flags.c_contiguous:
-        raise ValueError(f"a step-table array must be C-contiguous {np.dtype(dtype).name}")
-    return int(array.ctypes.data)
-
-
-class StepTable:
-    """The addresses and flags the fused kernels read (see the module docstring).
-
-    Built from a rig's components once; it keeps references to every array it points
-    into, so none is freed while the table lives."""
-
-    def __init__(self, model, data, index, state, controller, gripper, ft, observer, peaks: np.ndarray) -> None:
-        q0, d0, a0 = int(index.qpos[0]), int(index.dof[0]), int(index.actuators[0])
-        left, right = (int(i) for i in index.finger_qpos)
-        body = int(model.site_bodyid[index.tcp_site])
-        ft_start = index.ft_force.start
-        self.table = np.zeros(TABLE_SIZE, np.int64)
-        #: A zero noise row, and the reach limits once a handover sets them.
-        self._zero6, self.limits = np.zeros(6), np.zeros(LIM_SIZE)
-        views = {
-            A_CDOF: data.cdof[d0:d0 + 7], A_COM: data.subtree_com[model.body_rootid[body]],
-            A_TCP_POS: data.site_xpos[index.tcp_site], A_TCP_MAT: data.site_xmat[index.tcp_site],
-            A_FT_MAT: data.site_xmat[index.ft_site], A_QPOS: data.qpos[q0:q0 + 7], A_QVEL: data.qvel[d0:d0 + 7],
-            A_BIAS: data.qfrc_bias[d0:d0 + 7], A_CTRL: data.ctrl[a0:a0 + 7],
-            A_GRIP_CTRL: data.ctrl[index.gripper_actuator:index.gripper_actuator + 1],
-            A_FINGER_L: data.qpos[left:left + 1], A_FINGER_R: data.qpos[right:right + 1],
-            A_FT_RAW: data.sensordata[ft_start:ft_start + 6], A_JAC: state._jac_full, A_TWIST: state.twist,
-            A_PEAKS: peaks, A_TARGET: controller.target, A_REFERENCE: controller.reference,
-            A_DESIRED: controller.desired_velocity, A_ORIENT: controller.orientation, A_W: controller._w,
-            A_C: controller._c, A_Z: controller._z, A_CTRL_GAINS: controller._gains, A_GRIPPER: gripper._state,
-            A_FT_BLOCK: ft._block, A_FT_BIAS: ft.bias, A_FT_WRENCH: ft.wrench, A_FT_WORLD: ft._world,
-            A_ZERO6: self._zero6, A_OBS_FORCE: observer.force, A_OBS_REF: observer._reference,
-            A_OBS_WDT: observer._weight_dt, A_OBS_MAP: observer._momentum_map, A_OBS_GAINS: observer._gains,
-            A_LIMITS: self.limits,
-        }
-        for slot, array in views.items():
-            self.table[slot] = _address(array)
-        self.table[A_FT_COUNT] = _address(ft._counts, np.int64)
-        self.table[A_ARM_CLOCK] = _address(state._clock, np.int64)
-        self.table[NV], self.table[DOF0] = model.nv, d0
-        self.table[FT_NOISY] = int(ft._noisy)
-        self._keep = (views, ft._counts, state._clock)
-
-    def set_flag(self, slot: int, on: bool) -> None:
-        self.table[slot] = int(on)
-
-    def set_limits(self, limits) -> None:
-        """Reach limits for `clip_target` (a `ReachLimits`), or None: r_d unlimited."""
-        if limits is None:
-            self.table[LIMITS_ON] = 0
-            return
-        lim = self.limits
-        lim[LIM_LO:LIM_LO + 3], lim[LIM_HI:LIM_HI + 3] = limits.box_lo_m, limits.box_hi_m
-        lim[LIM_SHOULDER:LIM_SHOULDER + 3], lim[LIM_WRIST:LIM_WRIST + 3] = limits.shoulder_m, limits.wrist_from_tcp_m
-        lim[LIM_REACH] = limits.reach_m
-        self.table[LIMITS_ON] = 1
-
-
 @njit(cache=True)
 def _v(t: np.ndarray, slot: int, n: int) -> np.ndarray:
     return carray(_f64_at(t[slot]), n)
@@ -302,7 +354,7 @@ def begin_step(t: np.ndarray) -> int:
 def before_physics(t: np.ndarray) -> None:
     """Before mj_step2: `CartesianController.apply` (gains folded), then `Gripper.apply`."""
     g = _v(t, A_CTRL_GAINS, 5)
-    kernels.control_step(_v(t, A_TARGET, 3), _v(t, A_REFERENCE, 3), _v(t, A_DESIRED, 3), _v(t, A_TCP_POS, 3),
+    control_step(_v(t, A_TARGET, 3), _v(t, A_REFERENCE, 3), _v(t, A_DESIRED, 3), _v(t, A_TCP_POS, 3),
                          _m(t, A_ORIENT, 3, 3), _m(t, A_TCP_MAT, 3, 3), _v(t, A_QPOS, 7), _v(t, A_QVEL, 7),
                          _m(t, A_W, 7, 20), _v(t, A_C, 7), _v(t, A_BIAS, 7), _v(t, A_Z, 20), _v(t, A_CTRL, 7),
                          g[0], g[1], g[2], g[3], g[4])
@@ -323,24 +375,14 @@ def after_physics(t: np.ndarray) -> bool:
     else:
         noise = _v(t, A_ZERO6, 6)
     world = _v(t, A_FT_WORLD, 3)
-    kernels.force_world(_v(t, A_FT_RAW, 6), noise, _v(t, A_FT_BIAS, 3), _m(t, A_FT_MAT, 3, 3),
+    force_world(_v(t, A_FT_RAW, 6), noise, _v(t, A_FT_BIAS, 3), _m(t, A_FT_MAT, 3, 3),
                         _v(t, A_FT_WRENCH, 6), world)
     counts[0] += 1
     if t[OBSERVING]:
         g = _v(t, A_OBS_GAINS, 2)
-        kernels.observer_step(world, _v(t, A_OBS_FORCE, 3), _v(t, A_OBS_REF, 3), _v(t, A_OBS_WDT, 3),
+        observer_step(world, _v(t, A_OBS_FORCE, 3), _v(t, A_OBS_REF, 3), _v(t, A_OBS_WDT, 3),
                               _m(t, A_OBS_MAP, 3, 7), _v(t, A_QVEL, 7), g[0], g[1])
     return True
-
-
-@njit(cache=True)
-def _maximum(a: float, b: float) -> float:
-    return a if (a >= b or a != a) else b  # np.maximum: NaN propagates
-
-
-@njit(cache=True)
-def _minimum(a: float, b: float) -> float:
-    return a if (a <= b or a != a) else b  # np.minimum
 
 
 @njit(cache=True)
@@ -359,7 +401,9 @@ def clip_target(t: np.ndarray, reference) -> int:
     lim = _v(t, A_LIMITS, LIM_SIZE)
     length2 = 0.0
     for i in range(3):
-        target[i] = _minimum(_maximum(reference[i], lim[LIM_LO + i]), lim[LIM_HI + i])
+        x, lo, hi = reference[i], lim[LIM_LO + i], lim[LIM_HI + i]
+        x = x if (x >= lo or x != x) else lo  # np.maximum, then np.minimum (NaN propagates)
+        target[i] = x if (x <= hi or x != x) else hi
         arm = target[i] + lim[LIM_WRIST + i] - lim[LIM_SHOULDER + i]
         length2 += arm * arm
     reach = lim[LIM_REACH]

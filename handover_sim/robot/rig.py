@@ -32,6 +32,7 @@ from handover_sim.robot.limits import ReachLimits
 from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
 from handover_sim.robot.settings import RobotSettings
+from handover_sim.robot.step_table import StepTable
 from handover_sim.sensing.camera import HandCamera
 from handover_sim.sensing.config import SensingConfig
 from handover_sim.sensing.ft import ForceTorqueSensor, LoadMeter
@@ -75,7 +76,7 @@ class RobotRig:
         # Peaks of the observer force at each step's start since the handover started
         # (what that step's observation shows): magnitude, up, down, lateral (N).
         self._peaks = np.zeros(4)
-        self._step = fused.StepTable(model, data, self.index, self.state, self.controller, self.gripper, self.ft,
+        self._step = StepTable(model, data, self.index, self.state, self.controller, self.gripper, self.ft,
                                      self.observer, self._peaks)
         self._table = self._step.table
         self._observing = False

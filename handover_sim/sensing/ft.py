@@ -27,14 +27,13 @@ import math
 import mujoco
 import numpy as np
 
-from handover_sim.robot import kernels
-from handover_sim.robot.fused import NOISE_BLOCK
+from handover_sim.robot import fused
 from handover_sim.robot.model import GRAVITY, RobotIndex
 from handover_sim.sensing.config import FTConfig
 
 __all__ = ["ForceTorqueSensor", "LoadMeter"]
 
-_NOISE_BLOCK = NOISE_BLOCK
+_NOISE_BLOCK = fused.NOISE_BLOCK  # rows per draw; the fused step reads the same block
 
 
 class ForceTorqueSensor:
@@ -73,7 +72,7 @@ class ForceTorqueSensor:
         self._dropout_rng = rng.spawn(1)[0] if self._dropout_rate > 0 else None
         self._next_dropout_s = self._draw_gap(0.0)
         self._frozen_until_s = -math.inf
-        #: No fault configured: a reading is `kernels.force_world` alone (the rig's fused
+        #: No fault configured: a reading is `fused.force_world` alone (the rig's fused
         #: step takes it then).
         self._plain = not (self._drifting or self._delay_steps or self._saturation > 0 or self._dropout_rate > 0)
         # Readings taken so far and the next noise row, as one int64 vector (the rig's
@@ -136,7 +135,7 @@ class ForceTorqueSensor:
         """Read the sensor (into `wrench`, site frame) and return the force the sensor
         plate exerts on the gripper in the world frame (N)."""
         if self._plain:
-            kernels.force_world(self._raw, self._next_noise(), self.bias, self._site_rotation, self.wrench,
+            fused.force_world(self._raw, self._next_noise(), self.bias, self._site_rotation, self.wrench,
                                 self._world)
             self.readings += 1
             return self._world
@@ -167,7 +166,7 @@ class ForceTorqueSensor:
         if self._drifting:
             np.multiply(self._drift, (k - self._drift_from) * self.dt, out=self._offset)
             self._offset += self.bias
-        kernels.force_world(raw, noise, self._offset, self._site_rotation, self.wrench, self._world)
+        fused.force_world(raw, noise, self._offset, self._site_rotation, self.wrench, self._world)
         if self._saturation > 0:
             np.clip(self.force, -self._saturation, self._saturation, out=self.force)
             np.matmul(self._site_rotation, self.force, out=self._world)

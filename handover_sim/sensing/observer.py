@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 
 from handover_sim.errors import ConfigError
-from handover_sim.robot import kernels
+from handover_sim.robot import fused
 from handover_sim.robot.model import GRAVITY, ArmState, RobotIndex
 
 __all__ = ["MomentumObserver", "gripper_com_offset"]
@@ -69,7 +69,7 @@ class MomentumObserver:
         """One step with the F/T force on the gripper (world, N); returns f (N)."""
         if self._version != state.dynamics_version:
             self._refresh_map(state)
-        kernels.observer_step(force_world, self.force, self._reference, self._weight_dt, self._momentum_map,
+        fused.observer_step(force_world, self.force, self._reference, self._weight_dt, self._momentum_map,
                               state.qvel, self.dt, self.gain)
         return self.force
 
