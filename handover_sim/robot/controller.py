@@ -21,6 +21,7 @@ import numpy as np
 
 from handover_sim.robot import fused
 from handover_sim.robot.controller_config import ControllerConfig
+from handover_sim.robot.dynamics import fold_gains
 from handover_sim.robot.fused import (GRIP_COMMAND, GRIP_GOAL, GRIP_OPEN_IN, GRIP_OPEN_M, GRIP_SIZE, GRIP_STEP,
                                       gripper_step)
 from handover_sim.robot.model import FINGER_OPEN_M, ArmState, RobotIndex
@@ -98,13 +99,8 @@ class CartesianController:
         self.target[:] = reference_m
 
     def _fold_gains(self, state: ArmState) -> None:
-        jac = state.jacobian
-        task = jac.T @ state.lambda6
-        null = state.nullspace
-        # W = [task | −K_n N | −(task G) J − D_n N], c = K_n N q₀ + L J_z: numpy's products,
-        # the elementwise rest compiled (the same operations).
-        fused.fold_gains(task, null, -(task * self._gain_diag) @ jac, null @ self.posture, jac[2], self._kn,
-                           self._dn, self.load_n, self._w, self._c)
+        fold_gains(state.jacobian, state.lambda6, state.nullspace, self.posture, self._gain_diag, self._kn, self._dn,
+                   self.load_n, self._w, self._c)
         self._version = state.dynamics_version
 
     def apply(self, state: ArmState) -> None:

@@ -24,38 +24,17 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from llvmlite import ir
-from numba import carray, njit, types
-from numba.extending import intrinsic
+from numba import carray, njit
 
-__all__ = ["NOISE_BLOCK", "arm_kinematics", "control_step", "fold_gains", "force_world", "observer_step",
-           "python_hypot", "rotation_error"]
+from handover_sim.robot.numba_ext import f64_at as _f64_at
+from handover_sim.robot.numba_ext import fma as _fma
+from handover_sim.robot.numba_ext import i64_at as _i64_at
+
+__all__ = ["NOISE_BLOCK", "arm_kinematics", "control_step", "force_world", "observer_step", "python_hypot",
+           "rotation_error"]
 
 #: F/T noise rows drawn per refill (`ForceTorqueSensor`).
 NOISE_BLOCK = 1024
-
-
-def _pointer_at(kind):
-    @intrinsic
-    def at(typingctx, address):
-        """The pointer to `kind` at an integer address."""
-        def codegen(context, builder, signature, args):
-            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(kind)))
-        return types.CPointer(kind)(types.int64), codegen
-    return at
-
-
-_f64_at, _i64_at = _pointer_at(types.float64), _pointer_at(types.int64)
-
-
-@intrinsic
-def _fma(typingctx, a, b, c):
-    """a·b + c rounded once (IEEE fused multiply-add, as compiled C with FMA contraction)."""
-    def codegen(context, builder, signature, args):
-        double = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [double], ir.FunctionType(double, [double] * 3))
-        return builder.call(fn, args)
-    return types.float64(types.float64, types.float64, types.float64), codegen
 
 
 # ------------------------------------------------------------------ controller and sensing
@@ -140,20 +119,6 @@ def control_step(
         for j in range(20):
             total += w[i, j] * z[j]
         ctrl[i] = total
-
-
-@njit(cache=True)
-def fold_gains(task: np.ndarray, null: np.ndarray, coupled: np.ndarray, null_posture: np.ndarray,
-               jac_z: np.ndarray, kn: float, dn: float, load: float, w: np.ndarray, c: np.ndarray) -> None:
-    """The elementwise part of `CartesianController._fold_gains` (its matrix products stay
-    numpy's): W = [task | −K_n N | coupled − D_n N], c = K_n (N q₀) + L J_z."""
-    for i in range(7):
-        for j in range(6):
-            w[i, j] = task[i, j]
-        for j in range(7):
-            w[i, 6 + j] = -kn * null[i, j]
-            w[i, 13 + j] = coupled[i, j] - dn * null[i, j]
-        c[i] = kn * null_posture[i] + load * jac_z[i]
 
 
 @njit(cache=True)

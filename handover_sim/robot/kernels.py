@@ -19,7 +19,7 @@ from numba import njit
 # The robot's per-step kernels, defined with the fused step that calls them (numba's cache
 # is per file: a kernel called from another file's cached function would not invalidate it).
 from handover_sim.robot.fused import (  # noqa: F401  (re-exported)
-    control_step, fold_gains, force_world, observer_step, rotation_error)
+    control_step, force_world, observer_step, rotation_error)
 
 
 # ----------------------------------------------------------------- the human hand's touch

@@ -15,10 +15,8 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.errors import ModelError
 from handover_sim.physics import GRAVITY_M_PER_S2
+from handover_sim.robot.dynamics import arm_inertia, arm_nullspace
 from handover_sim.robot.fused import arm_kinematics
-
-_EYE7 = np.eye(7)
-
 
 def _numpy_inverse(a: np.ndarray) -> np.ndarray:
     """``np.linalg.inv(a)`` (float64): its own LAPACK kernel, called without the wrapper's
@@ -202,8 +200,8 @@ class ArmState:
         #: both with the held object's mass added.
         self.lambda6 = np.eye(6)
         self.lambda_t = np.eye(3)
-        self._lambda6_diag = self.lambda6.reshape(-1)[0:15:7]  # (0, 0), (1, 1), (2, 2), views
-        self._lambda_t_diag = self.lambda_t.reshape(-1)[0:9:4]
+        self._inertia = np.zeros((6, 6))  # J M⁻¹ Jᵀ
+        self._minv_rows = self._minv_jt[:, dofs]  # (M⁻¹ Jᵀ)ᵀ over the arm dofs, a view
         #: Dynamically consistent nullspace projector for torques, I − Jᵀ Λ₆ J M⁻¹ (7×7).
         self.nullspace = np.eye(7)
         #: Mass of the held object (kg, from the measured load L/g), taken as a point
@@ -234,15 +232,13 @@ class ArmState:
         # Only the arm joints move the TCP: the other columns of the Jacobian stay zero
         # (`arm_kinematics` writes the arm's only).
         mujoco.mj_solveM(self.model, self.data, self._minv_jt, self._jac_full)
-        minv_jt = self._minv_jt[:, self._dofs].T
-        jacobian = self.jacobian
-        a = jacobian @ minv_jt
+        # numpy's lambda6 = inv(J minv_jt), nullspace = I − Jᵀ (lambda6 minv_jtᵀ), lambda_t =
+        # inv(a[:3, :3]), + payload: the products compiled in numpy's order (`dynamics`).
+        a, minv_rows = self._inertia, self._minv_rows
+        arm_inertia(self.jacobian, minv_rows, a)
         self.lambda6[:] = _inverse(a)
-        self.nullspace[:] = _EYE7 - jacobian.T @ (self.lambda6 @ minv_jt.T)
         self.lambda_t[:] = _inverse(a[:3, :3])
-        payload = self.payload_mass_kg
-        self._lambda6_diag += payload  # the translational diagonal, element by element
-        self._lambda_t_diag += payload
+        arm_nullspace(self.jacobian, minv_rows, self.lambda6, self.lambda_t, self.payload_mass_kg, self.nullspace)
         self.dynamics_version += 1
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from handover_sim.errors import ConfigError
 from handover_sim.robot import fused
+from handover_sim.robot.dynamics import momentum_map
 from handover_sim.robot.model import GRAVITY, ArmState, RobotIndex
 
 __all__ = ["MomentumObserver", "gripper_com_offset"]
@@ -58,11 +59,8 @@ class MomentumObserver:
         np.matmul(self._momentum_map, state.qvel, out=self._reference)
 
     def _refresh_map(self, state: ArmState) -> None:
-        cx, cy, cz = (state.rotation @ self._com_offset).tolist()
-        skew = self._skew
-        skew[0, 1], skew[0, 2], skew[1, 0], skew[1, 2], skew[2, 0], skew[2, 1] = -cz, cy, cz, -cx, -cy, cx
-        jac = state.jacobian
-        self._momentum_map[:] = self.mass * jac[:3] - self._gripper_mass * (skew @ jac[3:])
+        momentum_map(state.rotation, self._com_offset, state.jacobian, self.mass, self._gripper_mass, self._skew,
+                     self._momentum_map)  # m J_p − m_g [R c]× J_r, numpy's numbers (`robot.dynamics`)
         self._version = state.dynamics_version
 
     def update(self, state: ArmState, force_world: np.ndarray) -> np.ndarray:

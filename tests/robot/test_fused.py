@@ -204,18 +204,3 @@ def test_observation_copies_what_changes_and_shares_read_only_what_does_not(rig)
                                                                                       rig.state.lambda_t)
     assert not second.hand_position_m.flags.writeable
 
-
-def test_fold_gains_is_the_numpy_expression():
-    from handover_sim.robot import kernels
-
-    rng = np.random.default_rng(6)
-    gain = np.array([30.0] * 3 + [60.0] * 3)
-    w, c = np.zeros((7, 20)), np.zeros(7)
-    for _ in range(3000):
-        jac = rng.normal(size=(6, 10))[:, 1:8]
-        lambda6, null, posture = rng.normal(size=(6, 6)), rng.normal(size=(7, 7)), rng.normal(size=7)
-        kn, dn, load = rng.uniform(0, 10, 3)
-        task = jac.T @ lambda6
-        kernels.fold_gains(task, null, -(task * gain) @ jac, null @ posture, jac[2], kn, dn, load, w, c)
-        assert np.array_equal(w, np.hstack([task, -kn * null, -(task * gain) @ jac - dn * null]))
-        assert np.array_equal(c, kn * (null @ posture) + load * jac[2])
