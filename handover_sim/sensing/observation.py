@@ -14,7 +14,12 @@ import numpy as np
 
 @dataclass(frozen=True, slots=True)
 class Observation:
-    """One 1 kHz sample of the robot's own knowledge."""
+    """One 1 kHz sample of the robot's own knowledge.
+
+    A policy may keep an observation: nothing in it changes later. From the rig
+    (`RobotRig.observe`) the vectors that change every step are fresh copies; Λ
+    (refreshed every few steps) and the camera estimate (a new array per frame) are
+    shared, read-only, by the observations until they change."""
 
     #: Simulated time since the trial start (s).
     time_s: float
