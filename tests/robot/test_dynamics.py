@@ -1,6 +1,8 @@
 """The compiled dynamics refresh (`handover_sim.robot.dynamics`) against the numpy
 expressions it replaced, bit for bit on random inputs and on the arm's own states."""
 
+import platform
+
 import mujoco
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ import pytest
 from handover_sim.robot import dynamics
 from handover_sim.robot.checks import payload_rig
 from handover_sim.robot.model import _inverse
+from tests.robot.blas_probe import numpy_sums_like_openblas, skip_unless_openblas_order
 
 GAIN = np.array([30.0] * 3 + [60.0] * 3)
 
@@ -17,6 +20,7 @@ def _jacobian(rng):
 
 
 def test_arm_inertia_and_nullspace_are_numpys():
+    skip_unless_openblas_order()
     rng = np.random.default_rng(0)
     a, null = np.zeros((6, 6)), np.zeros((7, 7))
     for _ in range(3000):
@@ -36,6 +40,7 @@ def test_arm_inertia_and_nullspace_are_numpys():
 
 
 def test_fold_gains_is_the_numpy_expression():
+    skip_unless_openblas_order()
     rng = np.random.default_rng(1)
     w, c = np.zeros((7, 20)), np.zeros(7)
     for _ in range(3000):
@@ -49,6 +54,7 @@ def test_fold_gains_is_the_numpy_expression():
 
 
 def test_momentum_map_is_the_numpy_expression():
+    skip_unless_openblas_order()
     rng = np.random.default_rng(2)
     skew, out = np.zeros((3, 3)), np.zeros((3, 7))
     for _ in range(3000):
@@ -61,6 +67,7 @@ def test_momentum_map_is_the_numpy_expression():
 
 
 def test_the_refresh_on_the_arms_states_is_the_numpy_code():
+    skip_unless_openblas_order()
     rig = payload_rig(0.5)
     model, data, state = rig.model, rig.data, rig.state
     rng = np.random.default_rng(3)
@@ -87,3 +94,11 @@ def test_a_singular_inverse_raises_as_numpys():
     with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
         _inverse(np.zeros((3, 3)))
     assert np.array_equal(_inverse(np.diag([2.0, 4.0])), np.linalg.inv(np.diag([2.0, 4.0])))
+
+
+
+def test_numpys_openblas_on_x86_64_sums_as_modelled():
+    blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]["name"]
+    if platform.machine() != "x86_64" or "openblas" not in blas:
+        pytest.skip(f"the order is modelled on OpenBLAS on x86-64 (here {blas} on {platform.machine()})")
+    assert numpy_sums_like_openblas()

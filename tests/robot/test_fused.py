@@ -14,6 +14,7 @@ from handover_sim.robot.checks import payload_rig
 from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.model import FINGER_OPEN_M
 from handover_sim.sensing.config import FTConfig, SensingConfig
+from tests.robot.blas_probe import skip_unless_openblas_order
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +23,7 @@ def rig():
 
 
 def test_arm_kinematics_is_mj_jacsite_and_numpys_matmul(rig):
+    skip_unless_openblas_order()
     model, data, state = rig.model, rig.data, rig.state
     saved = mujoco.MjData(model)
     mujoco.mj_copyData(saved, model, data)
@@ -44,6 +46,7 @@ def test_arm_kinematics_is_mj_jacsite_and_numpys_matmul(rig):
 
 
 def test_twist_sums_as_numpy_on_random_matrices():
+    skip_unless_openblas_order()
     rng = np.random.default_rng(1)
     cdof, com, point = np.zeros((7, 6)), np.zeros(3), np.zeros(3)
     jac, twist = np.zeros((6, 11)), np.zeros(6)
