@@ -87,8 +87,7 @@ class RobotRig:
         self._finger_qpos = tuple(int(i) for i in self.index.finger_qpos)
         self._touch_key: int | None = None
         self._touch_mask = self._finger_mask
-        #: The reach limits of the handover (set by `start_handover`); None: r_d unlimited.
-        self.limits: ReachLimits | None = None
+        self.limits = None  # the reach limits: none until `start_handover`
         #: True once a command released the object (latched).
         self.released = False
 
@@ -145,6 +144,16 @@ class RobotRig:
         self.end_step()
 
     @property
+    def limits(self) -> ReachLimits | None:
+        """The reach limits of the handover (set by `start_handover`); None: r_d unlimited."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: ReachLimits | None) -> None:
+        self._limits = limits
+        self._step.set_limits(limits)  # what the compiled clip reads
+
+    @property
     def _observing(self) -> bool:
         return bool(self._table[fused.OBSERVING])
 
@@ -167,7 +176,6 @@ class RobotRig:
         half = self.settings.workspace_half_extent_m if box_half_extent_m is None else box_half_extent_m
         self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
                                           half_extent_m=half, reach_m=self.settings.wrist_reach_m)
-        self._step.set_limits(self.limits)
         self._peaks[:] = 0.0
         self._step.set_flag(fused.PEAKS_ON, True)
         self.released = False

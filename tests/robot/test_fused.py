@@ -112,7 +112,6 @@ def test_clip_target_is_the_reach_limits_numpy(rig):
     rig.start_handover(part_centre_m=tcp, hand_position_m=tcp + [0.3, 0.0, 0.0], box_centre_m=tcp)
     # A reach just beyond the start posture's, so that it binds about half the time.
     rig.limits = limits = dataclasses.replace(rig.limits, reach_m=rig.limits.wrist_distance_m(tcp) + 0.02)
-    rig._step.set_limits(limits)
     target = rig.controller.target
     rng = np.random.default_rng(4)
     expected = np.zeros(3)
