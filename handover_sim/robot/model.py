@@ -18,6 +18,7 @@ from handover_sim.physics import GRAVITY_M_PER_S2
 from handover_sim.robot.dynamics import arm_inertia, arm_nullspace
 from handover_sim.robot.fused import arm_kinematics
 
+
 def _numpy_inverse(a: np.ndarray) -> np.ndarray:
     """``np.linalg.inv(a)`` (float64): its own LAPACK kernel, called without the wrapper's
     error-state context (half its cost on a 6×6); a singular matrix (all NaN out) goes
@@ -174,8 +175,6 @@ class ArmState:
         self._cdof = data.cdof[dofs]
         self._root_com = data.subtree_com[model.body_rootid[body]]
         self._jac_full = np.zeros((6, model.nv))
-        self._jacp = self._jac_full[:3]
-        self._jacr = self._jac_full[3:]
         self._minv_jt = np.zeros((6, model.nv))
         self.dynamics_period = dynamics_period
         # Steps until the next dynamics refresh, as an int64 vector (the rig's fused step

@@ -77,11 +77,11 @@ class RobotRig:
         # (what that step's observation shows): magnitude, up, down, lateral (N).
         self._peaks = np.zeros(4)
         self._step = StepTable(model, data, self.index, self.state, self.controller, self.gripper, self.ft,
-                                     self.observer, self._peaks)
+                               self.observer, self._peaks)
         self._table = self._step.table
         self._observing = False
         # Λ_t as the observations show it: one read-only copy per dynamics refresh.
-        self._mass_version, self._mass = -1, self.state.lambda_t
+        self._mass_version, self._mass = -1, None
         self._finger_mask = np.zeros(model.ngeom, bool)
         self._finger_mask[list(self.index.gripper_geoms)] = True
         self._finger_qpos = tuple(int(i) for i in self.index.finger_qpos)
