@@ -11,7 +11,6 @@ Frames: world axes throughout (see `handover_sim.human.hand_model`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import mujoco
@@ -19,6 +18,7 @@ import numpy as np
 
 from handover_sim.errors import ModelError
 from handover_sim.human.hand_model import ARM_ACTUATORS, GEOM_PARTS, PAD_ACTUATORS, PREFIX, Part
+from handover_sim.human.sense import HandCommand, HumanSense
 from handover_sim.robot import kernels
 
 
@@ -61,46 +61,6 @@ class HandContact(NamedTuple):
     force_n: np.ndarray
     #: Sliding friction coefficient of the contact (after MuJoCo's combination rule).
     friction: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class HumanSense:
-    """What the human feels at one instant (the agent's only input)."""
-
-    t_s: float
-    #: Grasp centre (world, m) and hand rotation matrix (world ← hand).
-    grasp_pos_m: np.ndarray
-    hand_xmat: np.ndarray
-    #: Summed normal force of the object on each part (N).
-    palm_n: float
-    thumb_n: float
-    #: Index + middle (``finger_n``), and each finger pad alone (N).
-    finger_n: float
-    index_n: float
-    middle_n: float
-    #: Total contact force of the object on the hand (world, N); −z component = felt load.
-    force_on_hand_n: np.ndarray
-    #: The object pose (world): only meaningful to the agent while it touches the object.
-    object_pos_m: np.ndarray
-    object_xmat: np.ndarray
-    #: True when any hand geom touches something other than the object (robot, floor).
-    touching_other: bool
-    #: Pad joint positions, thumb/index/middle (0 open … 0.085 m closed at the centre).
-    pad_closure_m: np.ndarray
-
-
-@dataclass(frozen=True, kw_only=True)
-class HandCommand:
-    """What the agent sets each step: the impedance target and the pad forces."""
-
-    #: Grasp centre target (world, m).
-    target_pos_m: np.ndarray
-    #: Wrist target angles yaw, pitch, roll (rad).
-    target_rpy_rad: np.ndarray
-    #: Closing forces of thumb, index, middle pads (N; negative opens).
-    pad_force_n: np.ndarray
-    #: Multiplier of the arm's translational damping (co-contraction while holding).
-    damping_scale: float = 1.0
 
 
 class HumanHand:

@@ -15,6 +15,23 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.errors import ModelError
 from handover_sim.physics import GRAVITY_M_PER_S2
+from handover_sim.robot.dynamics import arm_inertia, arm_nullspace
+from handover_sim.robot.fused import arm_kinematics
+
+
+def _numpy_inverse(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.inv(a)`` (float64): its own LAPACK kernel, called without the wrapper's
+    error-state context (half its cost on a 6×6); a singular matrix (all NaN out) goes
+    through ``np.linalg.inv`` again for its LinAlgError."""
+    out = _umath_linalg.inv(a, signature="d->d")
+    return out if out[0, 0] == out[0, 0] else np.linalg.inv(a)
+
+
+try:
+    from numpy.linalg import _umath_linalg
+    _inverse = _numpy_inverse
+except ImportError:  # a numpy without the private module: the public function
+    _inverse = np.linalg.inv
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"fr3_joint{i}" for i in range(1, 8))
 ARM_ACTUATORS: tuple[str, ...] = tuple(f"fr3_torque{i}" for i in range(1, 8))
@@ -146,12 +163,23 @@ class ArmState:
             raise ModelError("the arm joints' dofs must be contiguous")
         dofs = slice(int(dof[0]), int(dof[0]) + 7)
         self._dofs = dofs
+        body = int(model.site_bodyid[index.tcp_site])
+        chain, b = set(), body
+        while b:
+            chain.update(range(model.body_dofadr[b], model.body_dofadr[b] + model.body_dofnum[b]))
+            b = int(model.body_parentid[b])
+        if not set(range(dofs.start, dofs.stop)) <= chain:
+            raise ModelError("the TCP must be moved by all seven arm joints")
+        # What `fused.arm_kinematics` reads (views into data): the arm dofs' cdof, the
+        # subtree com of the TCP body's root.
+        self._cdof = data.cdof[dofs]
+        self._root_com = data.subtree_com[model.body_rootid[body]]
         self._jac_full = np.zeros((6, model.nv))
-        self._jacp = self._jac_full[:3]
-        self._jacr = self._jac_full[3:]
         self._minv_jt = np.zeros((6, model.nv))
         self.dynamics_period = dynamics_period
-        self._countdown = 0
+        # Steps until the next dynamics refresh, as an int64 vector (the rig's fused step
+        # counts it down).
+        self._clock = np.zeros(1, np.int64)
         #: Times the dynamics (Λ, nullspace) were recomputed.
         self.dynamics_version = 0
         #: Arm joint positions and velocities (7,), views into data.
@@ -171,6 +199,8 @@ class ArmState:
         #: both with the held object's mass added.
         self.lambda6 = np.eye(6)
         self.lambda_t = np.eye(3)
+        self._inertia = np.zeros((6, 6))  # J M⁻¹ Jᵀ
+        self._minv_rows = self._minv_jt[:, dofs]  # (M⁻¹ Jᵀ)ᵀ over the arm dofs, a view
         #: Dynamically consistent nullspace projector for torques, I − Jᵀ Λ₆ J M⁻¹ (7×7).
         self.nullspace = np.eye(7)
         #: Mass of the held object (kg, from the measured load L/g), taken as a point
@@ -178,35 +208,36 @@ class ArmState:
         self.payload_mass_kg = 0.0
 
     def update(self) -> None:
-        """Refresh after `mj_step1` (or `mj_forward`)."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.index.tcp_site)
-        np.matmul(self.jacobian, self.qvel, out=self.twist)
-        if self._countdown == 0:
+        """Refresh after `mj_step1` (or `mj_forward`): Jacobian and twist (mj_jacSite's and
+        numpy's numbers, compiled: `fused.arm_kinematics`), the dynamics when due."""
+        arm_kinematics(self._cdof, self._root_com, self.position, self.qvel, self._jac_full, self._dofs.start,
+                       self.twist)
+        self.tick()
+
+    def tick(self) -> None:
+        """Count one step towards the next dynamics refresh (and refresh if it is due)."""
+        clock = self._clock
+        if clock[0] == 0:
             self._update_dynamics()
-            self._countdown = self.dynamics_period
-        self._countdown -= 1
+            clock[0] = self.dynamics_period
+        clock[0] -= 1
 
     def refresh(self) -> None:
         """Recompute everything now, including the dynamics (e.g. after a reset)."""
-        self._countdown = 0
+        self._clock[0] = 0
         self.update()
 
     def _update_dynamics(self) -> None:
-        # Only the arm joints move the TCP: solve with the other columns zeroed.
-        jac = self._jac_full.copy()
-        jac[:, : self._dofs.start] = 0.0
-        jac[:, self._dofs.stop :] = 0.0
-        mujoco.mj_solveM(self.model, self.data, self._minv_jt, jac)
-        minv_jt = self._minv_jt[:, self._dofs].T
-        jacobian = self.jacobian
-        a = jacobian @ minv_jt
-        self.lambda6[:] = np.linalg.inv(a)
-        self.nullspace[:] = np.eye(7) - jacobian.T @ (self.lambda6 @ minv_jt.T)
-        self.lambda_t[:] = np.linalg.inv(a[:3, :3])
-        payload = self.payload_mass_kg
-        for i in range(3):
-            self.lambda6[i, i] += payload
-            self.lambda_t[i, i] += payload
+        # Only the arm joints move the TCP: the other columns of the Jacobian stay zero
+        # (`arm_kinematics` writes the arm's only).
+        mujoco.mj_solveM(self.model, self.data, self._minv_jt, self._jac_full)
+        # numpy's lambda6 = inv(J minv_jt), nullspace = I − Jᵀ (lambda6 minv_jtᵀ), lambda_t =
+        # inv(a[:3, :3]), + payload: the products compiled in numpy's order (`dynamics`).
+        a, minv_rows = self._inertia, self._minv_rows
+        arm_inertia(self.jacobian, minv_rows, a)
+        self.lambda6[:] = _inverse(a)
+        self.lambda_t[:] = _inverse(a[:3, :3])
+        arm_nullspace(self.jacobian, minv_rows, self.lambda6, self.lambda_t, self.payload_mass_kg, self.nullspace)
         self.dynamics_version += 1
 
 

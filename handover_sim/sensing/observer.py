@@ -7,7 +7,8 @@ import mujoco
 import numpy as np
 
 from handover_sim.errors import ConfigError
-from handover_sim.robot import kernels
+from handover_sim.robot import fused
+from handover_sim.robot.dynamics import momentum_map
 from handover_sim.robot.model import GRAVITY, ArmState, RobotIndex
 
 __all__ = ["MomentumObserver", "gripper_com_offset"]
@@ -33,11 +34,14 @@ class MomentumObserver:
             raise ConfigError(f"observer gain must be > 0 1/s, got {gain_per_s!r}", field="observer.gain_per_s")
         self.gain = float(gain_per_s)
         self.dt = float(dt)
+        #: dt and K as the fused rig step reads them.
+        self._gains = np.array([self.dt, self.gain])
         self.force = np.zeros(3)
         self.mass = 0.0
         self._gripper_mass = 0.0
         self._com_offset = np.zeros(3)
         self._momentum_map = np.zeros((3, 7))
+        self._skew = np.zeros((3, 3))  # [R c]×, refreshed with the map
         self._version = -1
         # Σ (F_FT + m g + r) dt + p(0): the residual is K (p − this).
         self._reference = np.zeros(3)
@@ -55,17 +59,15 @@ class MomentumObserver:
         np.matmul(self._momentum_map, state.qvel, out=self._reference)
 
     def _refresh_map(self, state: ArmState) -> None:
-        cx, cy, cz = state.rotation @ self._com_offset
-        skew = np.array([[0.0, -cz, cy], [cz, 0.0, -cx], [-cy, cx, 0.0]])
-        jac = state.jacobian
-        self._momentum_map[:] = self.mass * jac[:3] - self._gripper_mass * (skew @ jac[3:])
+        momentum_map(state.rotation, self._com_offset, state.jacobian, self.mass, self._gripper_mass, self._skew,
+                     self._momentum_map)  # m J_p − m_g [R c]× J_r, numpy's numbers (`robot.dynamics`)
         self._version = state.dynamics_version
 
     def update(self, state: ArmState, force_world: np.ndarray) -> np.ndarray:
         """One step with the F/T force on the gripper (world, N); returns f (N)."""
         if self._version != state.dynamics_version:
             self._refresh_map(state)
-        kernels.observer_step(force_world, self.force, self._reference, self._weight_dt, self._momentum_map,
+        fused.observer_step(force_world, self.force, self._reference, self._weight_dt, self._momentum_map,
                               state.qvel, self.dt, self.gain)
         return self.force
 

@@ -210,7 +210,6 @@ class Trial:
                 # The policy holds its last Action (the controller keeps r_d; once
                 # released the rig holds the arm); the camera still sees every step.
                 rig.camera.update(t, hand.palm_view)
-            watch.force(rig.interaction_force)
             rig.end_step()
             if steps % every == 0:
                 # What the human feels now: the agent's input at its next update.
@@ -253,6 +252,8 @@ class Trial:
         if recorder and delivered != steps:
             self._deliver(recorder, steps, action, observed, events)  # the last step, e.g. where the object rests
         self._check("the trial")
+        # The peaks of f as each step's observation showed it (kept by the rig).
+        watch.peak_n, watch.peak_up_n, watch.peak_down_n, watch.peak_lateral_n = rig.force_peaks()
         watch.decide(data, t)
 
     def _deliver(self, recorder: Recorder, steps: int, action: Action | None, observed: bool,
