@@ -18,7 +18,14 @@
   <!-- 1 kHz, the FR3's torque-control rate; implicitfast integrates actuator damping
        implicitly, which keeps the stiff gripper servo stable at this step. Elliptic
        friction cones with impratio 100 make friction nearly as stiff as the normal
-       direction, so a grasped object creeps < 0.1 mm in 5 s (impratio 10: 0.8 mm). -->
+       direction, so a grasped object creeps < 0.1 mm in 5 s (impratio 10: 0.8 mm).
+       Reviewed for speed (issue 15, bare mj_step on snapshots of real trials, ≈ 46 µs per
+       step): every contact a trial makes is one that matters (finger pads, the human's
+       pads and palm on the object), the Newton solver converges in 1–3 iterations, and
+       the alternatives cost as much or more (sparse Jacobian or condim 4 pads: within
+       noise; pyramidal cones 1.7×, CG 2.2×, PGS 6× slower; tolerance 1e-5/1e-6: no gain);
+       capping iterations (3) or line search (5) saves ≈ 17 % but diverges within 0.1 s
+       from 12 and 5 of 203 trial states. -->
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="100"/>
 
   <default>
