@@ -262,7 +262,7 @@ class RobotRig:
     def force_peaks(self) -> tuple[float, float, float, float]:
         """Peaks of the observer force f over the steps since `start_handover`, as each
         step's observation shows it (taken at `begin_step`): (magnitude, up (+z), down (−z),
-        lateral) in N, each ≥ 0 (`trial.outcome.OutcomeWatch.force`'s numbers)."""
+        lateral) in N, each ≥ 0 (the trial's peak_force columns)."""
         peak, up, down, lateral = self._peaks.tolist()
         return peak, up, down, lateral
 

@@ -61,14 +61,6 @@ class OutcomeWatch:
         self._grasp_point = xmat.T @ (tcp_m - data.xpos[self.object_id])
 
     # --------------------------------------------------------------- each step
-    def force(self, force_n: np.ndarray) -> None:
-        """The observer's force this step (for the peaks)."""
-        fx, fy, fz = force_n.tolist()  # plain floats: the same numbers, no numpy scalars
-        lateral = math.hypot(fx, fy)
-        self.peak_n = max(self.peak_n, math.sqrt(fz * fz + lateral * lateral))
-        self.peak_up_n, self.peak_down_n = max(self.peak_up_n, fz), max(self.peak_down_n, -fz)
-        self.peak_lateral_n = max(self.peak_lateral_n, lateral)
-
     def released(self, t: float) -> None:
         """The policy decided to let go."""
         self.release_time_s = t
