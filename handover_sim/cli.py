@@ -61,8 +61,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"handover-sim {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        from handover_sim.experiment.executors import interrupt_exit_code
+
         print(f"handover-sim {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return interrupt_exit_code()
 
 
 if __name__ == "__main__":

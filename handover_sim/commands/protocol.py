@@ -60,6 +60,7 @@ def _exit_now_if_cli(code: int) -> None:
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.overrides import parse_set
     from handover_sim.experiment.report import markdown, write_report
+    from handover_sim.experiment.executors import interrupt_exit_code
     from handover_sim.experiment.runner import run_protocol
 
     use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
@@ -77,8 +78,9 @@ def _run(args: argparse.Namespace) -> int:
         again = shlex.join(again)
         print(f"handover-sim protocol: interrupted; every finished trial is stored in {args.out}; "
               f"continue with: {again}", file=sys.stderr)
-        _exit_now_if_cli(130)
-        return 130
+        code = interrupt_exit_code()
+        _exit_now_if_cli(code)
+        return code
     if not len(table):
         print(f"no trials run into {args.out}")
         return 0

@@ -5,11 +5,13 @@ One small interface (`Executor.map_unordered`) with three engines: in this proce
 optional extra `cluster`). A trial's seed comes from its identity, so the rows are the
 same whichever executor and worker count.
 
-Interruption (Ctrl-C, SIGINT): the pool executors stop submitting, yield every result a
-worker has already finished, terminate the workers (in-flight trials are abandoned,
-they re-run on --resume) and then raise KeyboardInterrupt. Pool workers ignore SIGINT
-(a terminal sends it to the whole process group) and die with their parent, also
-after `kill -9` (PR_SET_PDEATHSIG on Linux, plus a parent-liveness watch).
+Interruption (Ctrl-C/SIGINT, and SIGTERM as a scheduler, `timeout` or `kill` sends it):
+the executors stop submitting, yield every result a worker has already finished,
+terminate the workers (in-flight trials are abandoned, they re-run on --resume) and then
+raise KeyboardInterrupt (`interrupt_exit_code` gives 128 + the signal). Pool workers
+ignore both signals (a terminal or a scheduler signals the whole process group; the
+parent decides) and die with their parent, also after `kill -9` (PR_SET_PDEATHSIG on
+Linux, plus a parent-liveness watch).
 """
 
 from __future__ import annotations
@@ -41,6 +43,14 @@ IN_FLIGHT_PER_WORKER = 2
 #: PR_SET_PDEATHSIG is not available).
 PARENT_WATCH_S = 1.0
 _PR_SET_PDEATHSIG = 1
+#: The signals that interrupt a run like Ctrl-C.
+INTERRUPT_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_last_signal = signal.SIGINT
+
+
+def interrupt_exit_code() -> int:
+    """The exit code for the last interruption: 128 + its signal (130 Ctrl-C, 143 SIGTERM)."""
+    return 128 + int(_last_signal)
 
 
 class Executor(Protocol):
@@ -50,25 +60,27 @@ class Executor(Protocol):
 
 
 class _Interrupts:
-    """SIGINT while installed: raise KeyboardInterrupt at once if `busy` (a trial runs
-    in this process), else only note it (`requested`) so no finished result is dropped
-    half-way; a second SIGINT raises at once."""
+    """SIGINT or SIGTERM while installed: raise KeyboardInterrupt at once if `busy` (a
+    trial runs in this process), else only note it (`requested`) so no finished result
+    is dropped half-way; a second signal raises at once."""
 
     def __init__(self) -> None:
         self.requested = False
         self.busy = False
-        self._previous = None
+        self._previous: dict[int, object] = {}
 
     def __enter__(self) -> "_Interrupts":
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._previous = {sig: signal.signal(sig, self._handle) for sig in INTERRUPT_SIGNALS}
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
 
     def _handle(self, signum, frame) -> None:
+        global _last_signal
+        _last_signal = signal.Signals(signum)
         if self.busy or self.requested:
             raise KeyboardInterrupt
         self.requested = True
@@ -100,9 +112,10 @@ def _watch_parent(parent: int) -> None:
 
 
 def _worker_init(parent: int) -> None:
-    """Pool worker start: ignore SIGINT (the parent decides), die with the parent."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    """Pool worker start: ignore SIGINT and SIGTERM (the parent decides), die with the parent."""
+    for sig in INTERRUPT_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
@@ -135,14 +148,14 @@ class ProcessExecutor:
                 while queue or inflight:
                     if interrupts.requested:
                         raise KeyboardInterrupt
-                    # SIGINT blocked while the first submit forks the workers, so none
-                    # can get it before its initializer ignores it.
-                    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+                    # The signals blocked while the first submit forks the workers, so
+                    # none can get one before its initializer ignores it.
+                    signal.pthread_sigmask(signal.SIG_BLOCK, set(INTERRUPT_SIGNALS))
                     try:
                         while queue and len(inflight) < IN_FLIGHT_PER_WORKER * self.workers:
                             inflight.add(pool.submit(fn, queue.popleft()))
                     finally:
-                        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+                        signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
                     done, _ = wait(inflight, timeout=POLL_S, return_when=FIRST_COMPLETED)
                     for future in done:
                         inflight.discard(future)

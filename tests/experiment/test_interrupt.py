@@ -97,7 +97,9 @@ def _children(pid: int) -> list[int]:
     return [p for p in _session_processes(pid) if p != pid]
 
 
-def test_ctrl_c_keeps_finished_trials_exits_within_2_s_and_resumes_exactly_once(smoke, tmp_path):
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_ctrl_c_keeps_finished_trials_exits_within_2_s_and_resumes_exactly_once(smoke, tmp_path, sig, code):
+    """Ctrl-C (SIGINT to the process group) and SIGTERM (a scheduler, `timeout`, `kill`)."""
     out = tmp_path / "run"
     process = _protocol(smoke, out, "--limit", "4")
     folder = RunFolder(out)
@@ -107,11 +109,11 @@ def test_ctrl_c_keeps_finished_trials_exits_within_2_s_and_resumes_exactly_once(
             break
         time.sleep(0.05)
     assert process.poll() is None, "the run ended before it could be interrupted"
-    os.killpg(process.pid, signal.SIGINT)          # what Ctrl-C in a terminal does
+    os.killpg(process.pid, sig)          # Ctrl-C in a terminal; a scheduler's SIGTERM
     start = time.monotonic()
     _, err = process.communicate(timeout=30)
     assert time.monotonic() - start < 2.0
-    assert process.returncode == 130, err
+    assert process.returncode == code, err
     message = [line for line in err.splitlines() if "interrupted" in line]
     assert len(message) == 1 and "--resume" in message[0] and "Traceback" not in err
     assert not _wait_gone(process.pid, 2.0), "worker processes outlived the run"
