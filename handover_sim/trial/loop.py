@@ -247,7 +247,8 @@ class Trial:
                 result.reason = "participant requested intervention (patience exceeded)"
                 break
             if t >= settings.max_duration_s:
-                result.reason = f"no release within the {settings.max_duration_s:g} s cap"
+                if hold is None:  # a release the cap cut short is judged as it stands (`decide`)
+                    result.reason = f"no release within the {settings.max_duration_s:g} s cap"
                 break
         if recorder and delivered != steps:
             self._deliver(recorder, steps, action, observed, events)  # the last step, e.g. where the object rests

@@ -172,3 +172,14 @@ def test_drop_watch_lasts_the_experiments_settle_time():
     mujoco.mj_forward(model, data)
     assert drop.update(data, 1.5)
     assert drop.reason == "fell_from_hand"
+
+
+def test_a_release_cut_short_by_the_cap_is_not_called_no_release():
+    spec = _spec("mustard_bottle", 0, method="force_thr", max_s=30.0)
+    released = _trial(spec).run()
+    assert released.released, released.reason
+    cut = _trial(replace(spec, settings=replace(spec.settings, max_duration_s=released.release_time_s + 0.2))).run()
+    assert cut.released and cut.outcome in ("success", "premature_release")
+    assert "no release" not in cut.reason
+    capped = _trial(replace(spec, settings=replace(spec.settings, max_duration_s=released.release_time_s - 0.2))).run()
+    assert capped.outcome == "no_release" and "no release within" in capped.reason
