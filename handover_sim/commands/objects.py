@@ -50,7 +50,7 @@ def _run(args: argparse.Namespace) -> int:
         names = args.check or list(catalog)
         for name in names:  # fail on a bad name (or a missing scan) before starting any simulation
             get_object(name, catalog=args.catalog)
-        return _check(names)
+        return _check(names, args.catalog)
     objects = list(catalog.values())
     if args.export_meshes:
         from handover_sim.objects.geometry import export_visual_mesh
@@ -94,19 +94,15 @@ def _table(objects) -> str:
     return "\n".join(lines)
 
 
-def _check(names: list[str]) -> int:
-    from handover_sim.objects import get_object
+def _check(names: list[str], catalog=None) -> int:
     from handover_sim.objects.hold_check import HoldCheckResult, run_hold_checks
-
-    for name in names:
-        get_object(name)  # unknown names fail before anything is simulated
     header = (
         f"{'name':<22} {'rest mm':>8} {'rest deg':>9} {'moving mm':>10} {'moving deg':>11} {'load/weight %':>14}"
     )
     print(header)
     print("-" * len(header))
     results = []
-    for result in run_hold_checks(names):
+    for result in run_hold_checks(names, catalog=catalog):
         results.append(result)
         r = result
         print(

@@ -138,10 +138,11 @@ def _load_standard_error_n(rig: RobotRig) -> float:
     return max(sensing.ft.noise_force_n) / readings ** 0.5
 
 
-def run_hold_checks(names: Sequence[str]) -> Iterator[HoldCheckResult]:
-    """Grasp, hold and move each object (names or paths, see ``get_object``; all
-    catalogue objects if `names` is empty) with the robot, yielding as each finishes."""
-    objects = [get_object(n) for n in names] if names else list(load_catalog().values())
+def run_hold_checks(names: Sequence[str], *, catalog=None) -> Iterator[HoldCheckResult]:
+    """Grasp, hold and move each object (names or paths, see ``get_object``, looked up
+    in ``catalog`` if given; all its objects if `names` is empty) with the robot,
+    yielding as each finishes."""
+    objects = [get_object(n, catalog=catalog) for n in names] if names else list(load_catalog(catalog).values())
     for obj in objects:
         yield hold_check(obj)
 

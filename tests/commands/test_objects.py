@@ -98,7 +98,7 @@ def test_check_rejects_an_unknown_name_before_simulating(capsys):
 def test_check_prints_the_results_of_the_hook(monkeypatch, capsys, user_file):
     seen = []
 
-    def fake(names):
+    def fake(names, catalog=None):
         seen.extend(names)
         return [
             hold_check.HoldCheckResult(
@@ -115,8 +115,27 @@ def test_check_prints_the_results_of_the_hook(monkeypatch, capsys, user_file):
     assert "drink_can" in out and "1.25" in out and "99.5" in out and "2 passed, 0 failed" in out
 
 
+def test_check_looks_names_up_in_the_given_catalog(monkeypatch, capsys, user_file):
+    seen = []
+
+    def fake(names, catalog=None):
+        from handover_sim.objects import get_object
+
+        seen.append((list(names), catalog))
+        return [hold_check.HoldCheckResult(
+            name=get_object(n, catalog=catalog).name, rest_position_error_mm=0.1, rest_angle_error_deg=0.1,
+            moving_position_error_mm=0.2, moving_angle_error_deg=0.1, load_vs_weight_pct=100.0) for n in names]
+
+    monkeypatch.setattr(hold_check, "run_hold_checks", fake)
+    name = load_catalog(user_file).popitem()[0]
+    assert name not in load_catalog()
+    assert main(["objects", "--check", name, "--catalog", str(user_file)]) == 0
+    assert seen == [([name], str(user_file))]
+    assert "1 passed, 0 failed" in capsys.readouterr().out
+
+
 def test_check_exits_non_zero_when_an_object_slips(monkeypatch, capsys):
-    def slipping(names):
+    def slipping(names, catalog=None):
         return [hold_check.HoldCheckResult(
             name="drink_can", rest_position_error_mm=0.1, rest_angle_error_deg=0.1,
             moving_position_error_mm=2.5, moving_angle_error_deg=0.3, load_vs_weight_pct=100.0)]
