@@ -17,14 +17,11 @@ import hashlib
 import json
 import math
 import os
-import platform
 import re
 import secrets
-import subprocess
 import threading
 import time
 import weakref
-from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -32,8 +29,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from handover_sim import paths
 from handover_sim.errors import ConfigError
+from handover_sim.experiment.provenance import git_revision, hold_writer_lock, package_versions  # noqa: F401
 
 TRIALS_DIR = "trials"
 #: The earlier layout: the whole table in one file, rewritten per trial.
@@ -58,37 +55,12 @@ IDENTITY_COLUMNS = ("experiment", "participant", "population", "object", "method
 #: with --limit N plans fewer trials but is the same experiment).
 _NOT_IDENTITY = ("trials", "fingerprint")
 
-#: Packages whose versions are stored with every run (and every trial row).
-TRACKED_PACKAGES = ("handover-sim", "mujoco", "numpy", "scipy", "cvxpy", "clarabel", "trimesh", "dm-control")
-
 #: Held while a part is written; taken around fork() so a child never inherits it half-way.
 _IO_LOCK = threading.Lock()
 os.register_at_fork(before=_IO_LOCK.acquire, after_in_parent=_IO_LOCK.release,
                     after_in_child=_IO_LOCK.release)
 #: Folders with rows not yet written; flushed at interpreter exit as a last resort.
 _PENDING: "weakref.WeakSet[RunFolder]" = weakref.WeakSet()
-
-
-def package_versions() -> dict[str, str]:
-    versions = {"python": platform.python_version()}
-    for name in TRACKED_PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
-
-
-def git_revision() -> str:
-    """The checkout's commit (with "-dirty" if it has uncommitted changes), or "unknown"."""
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=paths.ROOT, capture_output=True, text=True,
-                             check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=paths.ROOT,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
-        return rev + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def atomic_write(path: Path, write: Callable[[Any], None]) -> None:
@@ -235,6 +207,7 @@ class RunFolder:
         to this experiment and (`fingerprints`: trial id → planned fingerprint, what-differs
         function) ran its content. Writes the metadata; returns the stored trials' ids."""
         self.prepare(resume=resume)
+        self._writer = hold_writer_lock(self.directory)  # one writing process per folder
         experiment = jsonable(experiment)
         fingerprint = experiment_fingerprint(experiment)
         if resume:
@@ -354,8 +327,12 @@ class RunFolder:
             self._flush_locked()
 
     def close(self) -> None:
-        """Flush and stop the timer (call at the end of a run, also when interrupted)."""
+        """Flush, stop the timer and let go of the writer lock (call at the end of a run,
+        also when interrupted)."""
         self.flush()
+        writer, self._writer = getattr(self, "_writer", None), None
+        if writer is not None:
+            writer.close()
 
     def _timed_flush(self) -> None:
         with self._lock:

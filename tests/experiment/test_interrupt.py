@@ -139,3 +139,24 @@ def test_kill_9_leaves_no_worker_behind(smoke, tmp_path):
     process.kill()
     process.wait()
     assert not _wait_gone(process.pid, 5.0), "processes of the killed run are still alive"
+
+
+def test_a_second_writer_of_a_run_folder_is_refused_while_the_first_runs(smoke, tmp_path):
+    from handover_sim.errors import ConfigError
+    from handover_sim.experiment.runner import run_protocol
+
+    out = tmp_path / "run"
+    process = _protocol(smoke, out, "--limit", "6")
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / ".writer.lock").exists() or not (out / ".writer.lock").read_text():
+            assert process.poll() is None and time.monotonic() < deadline, "the first run never took the folder"
+            time.sleep(0.05)
+        with pytest.raises(ConfigError, match=f"being written by process {process.pid} "):
+            run_protocol(str(smoke), str(out), workers=1, resume=True, record="none")
+    finally:
+        process.kill()
+        process.communicate(timeout=30)
+    # Once the writer is gone the folder resumes (the lock dies with its process).
+    table = run_protocol(str(smoke), str(out), workers=1, resume=True, record="none", limit=6)
+    assert len(table) == 6 and table["trial_id"].is_unique
