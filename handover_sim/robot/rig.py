@@ -221,16 +221,8 @@ class RobotRig:
 
     def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """The camera's update with the hand where it is now, then what the policy sees."""
-        estimate = self.camera.update(time_s, hand_position_m)
-        # Fresh copies of what changes every step; Λ_t (refreshed every few steps) and the
-        # camera's estimate (a new array per frame, never written) are shared read-only.
-        state = self.state
-        if self._mass_version != state.dynamics_version:
-            self._share_mass()
-        controller = self.controller
-        return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
-                              controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
-                              estimate, self._mass, self.handover_offset_m)
+        # The camera's estimate is a new array per frame, never written: shared read-only.
+        return self._observation(time_s, self.camera.update(time_s, hand_position_m))
 
     def _share_mass(self) -> None:
         self._mass = self.state.lambda_t.copy()
@@ -318,10 +310,15 @@ class RobotRig:
 
     def observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """What the policy sees now, with the hand seen at ``hand_position_m`` (copied)."""
+        return self._observation(time_s, np.array(hand_position_m, dtype=float))
+
+    def _observation(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
+        # Fresh copies of what changes every step; Λ_t (refreshed every few steps) is
+        # shared read-only.
         state = self.state
         if self._mass_version != state.dynamics_version:
             self._share_mass()
         controller = self.controller
         return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
                               controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
-                              np.array(hand_position_m, dtype=float), self._mass, self.handover_offset_m)
+                              hand_position_m, self._mass, self.handover_offset_m)
