@@ -1,17 +1,40 @@
 """Two numba intrinsics the robot's compiled arithmetic needs (`fused`, `dynamics`).
 
 An intrinsic is generated into each compiled caller, and numba's cache (per file) does
-not notice a change here: after editing this file, delete the callers' ``__pycache__``
-``*.nbi``/``*.nbc`` files (or touch `fused.py` and `dynamics.py`).
+not notice a change here. So on import this module drops the cached machine code of its
+callers (`CALLERS`) that is older than this file (`drop_stale_caches`): after an edit
+here they compile afresh instead of running the old intrinsics.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["f64_at", "fma", "i64_at"]
+__all__ = ["CALLERS", "drop_stale_caches", "f64_at", "fma", "i64_at"]
+
+#: The modules (of this folder) whose compiled functions use these intrinsics.
+CALLERS = ("fused", "dynamics")
+
+
+def drop_stale_caches(cache_dir: Path | None = None, *, source: Path = Path(__file__)) -> int:
+    """Delete numba cache files (``<caller>.*.nbi``/``.nbc`` in ``cache_dir``, default this
+    folder's ``__pycache__``) older than ``source``; returns how many went."""
+    cache_dir = source.parent / "__pycache__" if cache_dir is None else cache_dir
+    try:
+        stamp = source.stat().st_mtime
+        stale = [f for caller in CALLERS for f in cache_dir.glob(f"{caller}.*.nb[ic]") if f.stat().st_mtime < stamp]
+    except OSError:
+        return 0
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return len(stale)
+
+
+drop_stale_caches()
 
 
 def _pointer_at(kind):

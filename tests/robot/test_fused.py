@@ -206,3 +206,24 @@ def test_observation_copies_what_changes_and_shares_read_only_what_does_not(rig)
                                                                                       rig.state.lambda_t)
     assert not second.hand_position_m.flags.writeable
 
+
+
+def test_an_edit_of_the_intrinsics_drops_their_callers_stale_caches(tmp_path):
+    import os
+
+    from handover_sim.robot.numba_ext import drop_stale_caches
+
+    source = tmp_path / "numba_ext.py"
+    source.write_text("# intrinsics")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    old = [cache / "fused.begin_step-10.py311.nbi", cache / "dynamics._mm-23.py311.1.nbc"]
+    new, other = cache / "fused.begin_step-10.py311.1.nbc", cache / "kernels.hand_touch-5.py311.nbi"
+    for path in (*old, new, other):
+        path.write_text("x")
+    stamp = source.stat().st_mtime
+    for path in (*old, other):
+        os.utime(path, (stamp - 60, stamp - 60))
+    os.utime(new, (stamp + 60, stamp + 60))
+    assert drop_stale_caches(cache, source=source) == 2
+    assert not any(p.exists() for p in old) and new.exists() and other.exists()
