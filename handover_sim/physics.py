@@ -14,7 +14,7 @@ import mujoco
 
 from handover_sim import paths
 
-__all__ = ["GRAVITY_M_PER_S2", "TIMESTEP_S"]
+__all__ = ["GRAVITY_M_PER_S2", "TIMESTEP_S", "steps_per_period"]
 
 
 def _option() -> dict[str, str]:
@@ -30,3 +30,12 @@ TIMESTEP_S: float = float(_OPTION.get("timestep", _DEFAULTS.timestep))
 #: Magnitude of gravity (m/s²): fr3.xml's `<option gravity>`, else MuJoCo's default.
 GRAVITY_M_PER_S2: float = math.sqrt(sum(float(v) ** 2 for v in _OPTION["gravity"].split())) \
     if "gravity" in _OPTION else float(-_DEFAULTS.gravity[2])
+
+
+def steps_per_period(rate_hz: float, dt: float = TIMESTEP_S) -> int | None:
+    """Steps of ``dt`` per period of ``rate_hz`` when that is a whole number ≥ 1 (the rate
+    divides the step rate, so something run at it runs every n-th step exactly), else None."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        return None
+    steps = 1.0 / (rate_hz * dt)
+    return round(steps) if steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9 else None

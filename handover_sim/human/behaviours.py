@@ -28,7 +28,7 @@ from typing import Any, Mapping, TypeVar
 from handover_sim import paths
 from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
-from handover_sim.physics import TIMESTEP_S
+from handover_sim.physics import TIMESTEP_S, steps_per_period
 import handover_sim.human.primitives as _registry
 from handover_sim.human.primitives import param_sections
 from handover_sim.human.range import Range
@@ -124,17 +124,16 @@ class AgentConstants:
     def __post_init__(self) -> None:
         for f in fields(self):
             check(getattr(self, f.name) >= 0.0, f.name, f"expected a finite number ≥ 0, got {getattr(self, f.name)!r}")
-        steps = 1.0 / (self.update_rate_hz * TIMESTEP_S) if self.update_rate_hz > 0 else math.nan
-        check(math.isfinite(steps) and steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9, "update_rate_hz",
+        check(self.grip_min_n <= self.grip_max_n, "grip_min_n", "grip_min_n > grip_max_n")
+        check(self.weight_estimate_error < 1.0, "weight_estimate_error", "must be < 1")
+        check(steps_per_period(self.update_rate_hz) is not None, "update_rate_hz",
               f"must divide the {1 / TIMESTEP_S:g} Hz physics rate (e.g. 1000, 500, 200, 100 Hz), "
               f"got {self.update_rate_hz!r}")
 
     @property
     def update_period_steps(self) -> int:
         """Physics steps per update of the agent."""
-        return round(1.0 / (self.update_rate_hz * TIMESTEP_S))
-        check(self.grip_min_n <= self.grip_max_n, "grip_min_n", "grip_min_n > grip_max_n")
-        check(self.weight_estimate_error < 1.0, "weight_estimate_error", "must be < 1")
+        return steps_per_period(self.update_rate_hz)
 
 
 class Sections(Mapping):

@@ -9,6 +9,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from handover_sim.physics import steps_per_period
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Action, Observation
 
@@ -117,13 +118,8 @@ def step_period(policy: Policy, dt: float) -> int:
     """Control steps between two steps of ``policy`` (see `Policy.rates_hz`): the greatest
     common divisor of its components' periods in steps; 1 without rates or with a
     period that is not a whole number of steps."""
-    periods = []
-    for rate in policy.rates_hz() or ():
-        steps = 1.0 / (rate * dt)
-        if not (math.isfinite(steps) and steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9):
-            return 1
-        periods.append(round(steps))
-    return math.gcd(*periods) if periods else 1
+    periods = [steps_per_period(rate, dt) for rate in policy.rates_hz() or ()]
+    return math.gcd(*periods) if periods and None not in periods else 1
 
 
 def contact_detected(force_n: np.ndarray, threshold_n: float) -> bool:

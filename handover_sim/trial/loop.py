@@ -194,7 +194,7 @@ class Trial:
                 if recorder and agent.behaviour != last_behaviour:
                     last_behaviour = agent.behaviour
                     events.append(f"behaviour:{last_behaviour}")
-            action: Action | None = None
+            action = None
             observed = hold is None and (steps % period == 0 or steps == 1)
             if observed:
                 obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees

@@ -59,3 +59,18 @@ def test_missing_and_invalid_files(tmp_path):
     with pytest.raises(ConfigError, match="invalid TOML") as err:
         load_behaviours(bad)
     assert err.value.file == str(bad)
+
+
+def test_agent_constants_check_their_relations():
+    from dataclasses import replace
+
+    from handover_sim.errors import ConfigError
+    from handover_sim.human.behaviours import load_behaviours
+
+    agent = load_behaviours().agent
+    with pytest.raises(ConfigError, match="grip_min_n"):
+        replace(agent, grip_min_n=agent.grip_max_n + 1.0)
+    with pytest.raises(ConfigError, match="weight_estimate_error"):
+        replace(agent, weight_estimate_error=1.0)
+    with pytest.raises(ConfigError, match="update_rate_hz"):
+        replace(agent, update_rate_hz=300.0)

@@ -12,6 +12,7 @@ import numpy as np
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, series
 from handover_sim.config import check
+from handover_sim.physics import steps_per_period
 from handover_sim.robot.closed_loop import CONTROL_DT_S
 from handover_sim.policy.reach import ContactHold
 
@@ -38,8 +39,7 @@ def check_rates(cfg: Any) -> None:
     333 Hz check would run at irregular 3- and 4-step intervals)."""
     for name in ("decision_rate_hz", "release_check_rate_hz"):
         value = getattr(cfg, name)
-        steps = LOOP_RATE_HZ / value if math.isfinite(value) and value > 0 else math.nan
-        check(math.isfinite(steps) and steps >= 1 - 1e-9 and abs(steps - round(steps)) < 1e-9, name,
+        check(steps_per_period(value, CONTROL_DT_S) is not None, name,
               f"must divide the {LOOP_RATE_HZ:g} Hz control loop (e.g. {LOOP_RATE_HZ:g}, 500, 200, 100, 10 Hz), "
               f"got {value}")
 
