@@ -131,6 +131,11 @@ class FirmGraspLabeler:
         self._next = (self._next + 1) % self.n
         self._filled = min(self._filled + 1, self.n)
 
+    @property
+    def filled(self) -> bool:
+        """Whether ``update`` has been called at least once (``label`` is defined)."""
+        return self._filled > 0
+
     def label(self) -> tuple[bool, FirmGraspDetails]:
         if not self._filled:
             raise ValueError("FirmGraspLabeler.label() before any update()")

@@ -13,7 +13,7 @@ from handover_sim.physics import steps_per_period
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Action, Observation
 
-__all__ = ["Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series", "step_period"]
+__all__ = ["GroundTruthNow", "Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series", "step_period"]
 
 
 def series(plot: str | None = None, *, record: bool = True) -> dict[str, Any]:
@@ -43,6 +43,21 @@ class PolicyDiagnostics:
     reference_target_m: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
 
 
+@dataclass(frozen=True, slots=True)
+class GroundTruthNow:
+    """The simulator's ground truth at a policy step, for diagnostic policies only
+    (`Policy.uses_ground_truth`, e.g. the oracle release): what no real robot knows."""
+
+    #: Simulated time of the step (s).
+    time_s: float
+    #: The human's first contact with the object (s), None before it.
+    first_contact_time_s: float | None
+    #: The firm-grasp label now: the trial's own rule over its 20 ms window of contacts
+    #: up to the end of the previous step (`handover_sim.human.labels.FirmGraspLabeler`);
+    #: False before the first contact.
+    firm: bool
+
+
 class Policy(abc.ABC):
     """A release policy: watches 1 kHz observations, answers (r_d, release).
 
@@ -55,6 +70,10 @@ class Policy(abc.ABC):
 
     #: The frozen config dataclass this policy is built from.
     config_class: ClassVar[type]
+    #: A diagnostic policy that reads the ground truth (the oracle): the trial then
+    #: tracks the firm-grasp label every step and calls ``see_truth`` before each
+    #: ``step``. Compared methods never set it (the report keeps such methods apart).
+    uses_ground_truth: ClassVar[bool] = False
 
     def __init__(self, config: Any | None = None) -> None:
         self.config = self.config_class() if config is None else config
@@ -73,6 +92,9 @@ class Policy(abc.ABC):
     @abc.abstractmethod
     def step(self, obs: Observation) -> Action:
         """One 1 kHz step: the reference target r_d and whether to open the gripper."""
+
+    def see_truth(self, truth: GroundTruthNow) -> None:
+        """The ground truth before this step's ``step`` (only if ``uses_ground_truth``)."""
 
     def rates_hz(self) -> tuple[float, ...] | None:
         """The rates (Hz) of the components inside ``step`` (their ``RateClock`` s), or

@@ -1,6 +1,6 @@
 """Policy registry: a plain dict of name → policy class.
 
-The three built-in methods are listed explicitly in ``_builtins``; nothing registers
+The built-in methods (and the oracle diagnostic) are listed explicitly in ``_builtins``; nothing registers
 itself on import. Users add their own with ``register`` or name a class directly as
 ``module:Class`` (see ``handover_sim.policy.loading``).
 """
@@ -16,9 +16,11 @@ __all__ = ["get", "names", "register"]
 def _builtins() -> dict[str, type[Policy]]:
     from handover_sim.policy.active_sensing.policy import ActiveSensing
     from handover_sim.policy.baselines.force_thr import ForceThr
+    from handover_sim.policy.baselines.oracle import Oracle
     from handover_sim.policy.baselines.weight_thr import WeightThr
 
-    return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "weight_thr": WeightThr}
+    # "oracle" is a diagnostic (it reads the ground truth), not a compared method.
+    return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "oracle": Oracle, "weight_thr": WeightThr}
 
 
 _REGISTRY: dict[str, type[Policy]] = _builtins()

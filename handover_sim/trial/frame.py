@@ -92,6 +92,10 @@ class GroundTruth(NamedTuple):
     fingers_open_time_s: float | None
     dropped: bool
     drop_reason: str
+    #: The firm-grasp label at this step (the trial's rule over its 20 ms window), for a
+    #: recorder with ``wants_labels = True`` (or a trial with a ground-truth policy);
+    #: None where the trial does not track it every step.
+    firm_now: bool | None = None
 
     @property
     def human_contact_n(self) -> float:

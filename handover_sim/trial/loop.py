@@ -38,7 +38,7 @@ from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
 from handover_sim.objects import add_object_body
 from handover_sim.objects.geometry import human_grasp_box
-from handover_sim.policy.interface import step_period
+from handover_sim.policy.interface import GroundTruthNow, step_period
 from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
@@ -95,6 +95,7 @@ class Trial:
         self.sense: HumanSense | None = None
         self.load_n = math.nan
         self.start_tcp = np.full(3, math.nan)
+        self._track_labels = False
 
     @property
     def labeler(self) -> FirmGraspLabeler:
@@ -145,6 +146,7 @@ class Trial:
         nothing (a clock for `handover-sim bench loop`; it builds no frame)."""
         wall = time.perf_counter()
         result = self.result
+        self._track_labels = self.policy.uses_ground_truth or self._wants_labels(recorder)
         try:
             self.setup()
             if recorder:
@@ -172,7 +174,10 @@ class Trial:
         # update_rate_hz`); its command is held in `data.ctrl` in between. It acts at a
         # step's start on what it felt at the end of the step before.
         every = agent.c.update_period_steps
-        labels = _LabelWindow(watch, rig, settings, dt)
+        # A policy reading the ground truth (the oracle) or a recorder asking for the
+        # label at every step needs the labeler's window every step from the contact.
+        truth_policy = self.policy.uses_ground_truth
+        labels = _LabelWindow(watch, rig, settings, dt, always=self._track_labels)
         # The policy is stepped at the first step and every `period`-th (the periods of
         # its components, `Policy.rates_hz`), building an Observation only then.
         period = step_period(self.policy, dt)
@@ -198,6 +203,8 @@ class Trial:
             observed = hold is None and (steps % period == 0 or steps == 1)
             if observed:
                 obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
+                if truth_policy:
+                    self.policy.see_truth(GroundTruthNow(t, watch.first_contact_time_s, self.firm_now()))
                 action = self.policy.step(obs)
                 command = RobotCommand(action.reference_m, action.release)
                 rig.command(command)
@@ -257,6 +264,17 @@ class Trial:
         watch.peak_n, watch.peak_up_n, watch.peak_down_n, watch.peak_lateral_n = rig.force_peaks()
         watch.decide(data, t)
 
+    def firm_now(self) -> bool:
+        """The firm-grasp label over the labeler's window as it stands (False before the
+        first contact); exact only where the labeler is updated every step (a policy
+        with ``uses_ground_truth`` or a recorder with ``wants_labels``)."""
+        labeler = self.watch.labeler
+        return bool(self.watch.first_contact_time_s is not None and labeler.filled and labeler.label()[0])
+
+    @staticmethod
+    def _wants_labels(recorder: Recorder | None) -> bool:
+        return bool(getattr(recorder, "wants_labels", False)) if recorder else False
+
     def _deliver(self, recorder: Recorder, steps: int, action: Action | None, observed: bool,
                  events: list[str]) -> None:
         """This step's frame to the recorder: what the human feels and what the robot
@@ -278,7 +296,7 @@ class Trial:
         agent = self.agent
         truth = GroundTruth(self.sense, agent.behaviour, agent.phase_name, xpos[self.object_id], xquat[self.object_id],
                             watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
-                            drop.reason)
+                            drop.reason, self.firm_now() if self._track_labels else None)
         return StepFrame(step, self.time_s, self.observation, action, diagnostics, robot, truth, xpos, xquat, events)
 
 
@@ -290,10 +308,10 @@ class _LabelWindow:
     more steps changes nothing (it keeps the last n), so the label is the one of an
     update every step."""
 
-    def __init__(self, watch: OutcomeWatch, rig: RobotRig, settings, dt: float) -> None:
+    def __init__(self, watch: OutcomeWatch, rig: RobotRig, settings, dt: float, *, always: bool = False) -> None:
         self.rig = rig
         self.margin = watch.labeler.n + 2
-        self.always = rig.gripper.release_latency_steps <= self.margin
+        self.always = always or rig.gripper.release_latency_steps <= self.margin
         self.cap_s = settings.max_duration_s - self.margin * dt
 
     def needed(self, t: float, released: bool) -> bool:
