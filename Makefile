@@ -60,7 +60,7 @@ drift:
 	rm -rf .venv-latest
 	$(PYTHON) -m venv .venv-latest
 	.venv-latest/bin/pip install --quiet --upgrade --upgrade-strategy eager -e '.[test]'
-	-.venv-latest/bin/handover-sim drift --out runs/drift-latest
+	-.venv-latest/bin/handover-sim reference drift --out runs/drift-latest
 
 test-latest: drift
 

@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "sweep",
     "report",
     "compare",
+    "reference",
     "trial",
     "robot",
     "objects",

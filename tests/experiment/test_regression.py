@@ -6,13 +6,34 @@ The reduced protocol (experiments/regression.toml, 90 study trials, a few minute
 
 The reduced one is in the default run (about 2 minutes on 2 cores); the full one is
 marked slow (about 7 minutes; also `handover-sim bench protocol`).
+
+In the locked environment (requirements/lock.txt) both must also reproduce their
+reference tables (experiments/reference/) cell for cell; in another environment the
+test says which packages differ and checks the ranking ranges only.
 """
+
+import warnings
 
 import pandas as pd
 import pytest
 
+from handover_sim.experiment.reference import compare_to_reference, lock_differences
 from handover_sim.experiment.report import summarise
 from handover_sim.experiment.runner import run_protocol
+
+
+def check_reference(table: pd.DataFrame, name: str) -> None:
+    """Cell for cell against the reference in the locked environment; elsewhere a warning
+    naming the packages that differ (the ranges of `check_result` still hold)."""
+    differences = lock_differences()
+    if differences:
+        warnings.warn(f"not the locked environment ({'; '.join(differences)}): the {name} table is checked "
+                      f"against ranges only, not cell for cell against experiments/reference/{name}.csv")
+        return
+    comparison = compare_to_reference(table, name)
+    moved = sorted({t for t, *_ in comparison.cells})
+    assert comparison.identical, (f"{len(moved)} trials differ from experiments/reference/{name}.csv, e.g. "
+                                  f"{comparison.cells[:5]}; missing: {comparison.missing_trials[:5]}")
 
 
 def _failure_modes(table: pd.DataFrame) -> dict[str, pd.DataFrame]:
@@ -48,6 +69,7 @@ def check_result(table: pd.DataFrame, *, active_min: float, baseline_range: tupl
 def test_reduced_protocol_ranking_and_failure_modes(tmp_path):
     table = run_protocol("regression", tmp_path / "run", workers=2, record="none", progress=False)
     assert len(table) == 90
+    check_reference(table, "regression")
     # Handover time against force_thr only: weight_thr's median over ~60 released trials
     # mixes instant premature releases with pull-triggered ones 1–3 s after the touch and
     # lands either side of active_sensing's (0.90 vs 0.76 s here; 0.43 vs 0.79 s on the
@@ -59,4 +81,5 @@ def test_reduced_protocol_ranking_and_failure_modes(tmp_path):
 def test_full_paper_protocol(tmp_path):
     table = run_protocol("paper", tmp_path / "run", workers=2, record="none", progress=False)
     assert len(table) == 360
+    check_reference(table, "paper")
     check_result(table, active_min=0.95, baseline_range=(0.55, 0.80), margin=0.20)
