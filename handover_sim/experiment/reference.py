@@ -30,7 +30,7 @@ from handover_sim.experiment.compare import Comparison, compare_tables
 from handover_sim.experiment.toml_text import dumps
 
 __all__ = ["REFERENCE_COLUMNS", "compare_to_reference", "environment", "load_reference", "lock_differences",
-           "lock_file", "record_reference", "reference_file"]
+           "lock_file", "record_reference", "reference_differences", "reference_file"]
 
 #: What a reference keeps of a trial row: its identity, outcome and labels, event
 #: times and forces (floats written exactly, `repr` round trip).
@@ -114,6 +114,25 @@ def environment() -> dict[str, str]:
     except ImportError:
         pass
     return info
+
+
+def reference_differences(name: str) -> list[str]:
+    """Why this environment cannot be expected to reproduce reference ``name`` cell for
+    cell: packages that differ from the lock, and every recorded item of the reference's
+    environment (Python, result packages, the BLAS kernel, numba's target CPU) that
+    differs here. Empty: the reference must hold exactly.
+
+    The BLAS kernel matters: the same commit and lock give different event times under
+    OPENBLAS_CORETYPE=Haswell than under the SkylakeX kernel this CPU selects (README,
+    "Reference environment"), so a reference holds only on the kernel it was made with."""
+    differences = lock_differences()
+    env_path = REFERENCE_DIR / "environment.toml"
+    recorded = tomllib.loads(env_path.read_text()).get(name, {}) if env_path.is_file() else {}
+    if not recorded:
+        return differences + [f"no recorded environment for reference {name!r} in {env_path}"]
+    here = environment()
+    return differences + [f"{key}: here {here.get(key, 'unknown')}, reference {value}"
+                          for key, value in recorded.items() if here.get(key) != value]
 
 
 def load_reference(name: str) -> pd.DataFrame:

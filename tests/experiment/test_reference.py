@@ -55,3 +55,15 @@ def test_a_round_trip_is_identical_and_one_ulp_is_not(tmp_path, monkeypatch):
 def test_an_unknown_reference_lists_the_recorded_ones():
     with pytest.raises(ConfigError, match="recorded references: .*paper"):
         load_reference("nope")
+
+
+def test_reference_differences_name_the_blas_kernel(tmp_path, monkeypatch):
+    monkeypatch.setattr(reference, "REFERENCE_DIR", tmp_path)
+    monkeypatch.setattr(reference, "lock_differences", lambda lock=None: [])
+    here = reference.environment()
+    (tmp_path / "environment.toml").write_text(
+        "[same]\n" + "".join(f'{k} = "{v}"\n' for k, v in here.items())
+        + "[other]\n" + "".join(f'{k} = "{v if k != "blas" else "openblas 0.3.31 Haswell"}"\n' for k, v in here.items()))
+    assert reference.reference_differences("same") == []
+    assert reference.reference_differences("other") == [f"blas: here {here['blas']}, reference openblas 0.3.31 Haswell"]
+    assert "no recorded environment" in reference.reference_differences("missing")[0]

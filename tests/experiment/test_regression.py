@@ -7,9 +7,10 @@ The reduced protocol (experiments/regression.toml, 90 study trials, a few minute
 The reduced one is in the default run (about 2 minutes on 2 cores); the full one is
 marked slow (about 7 minutes; also `handover-sim bench protocol`).
 
-In the locked environment (requirements/lock.txt) both must also reproduce their
-reference tables (experiments/reference/) cell for cell; in another environment the
-test says which packages differ and checks the ranking ranges only.
+In the reference environment (the locked packages of requirements/lock.txt, and the
+Python, BLAS kernel and numba target recorded in experiments/reference/environment.toml)
+both must also reproduce their reference tables cell for cell; in another environment
+the test says what differs and checks the ranking ranges only.
 """
 
 import warnings
@@ -17,7 +18,7 @@ import warnings
 import pandas as pd
 import pytest
 
-from handover_sim.experiment.reference import compare_to_reference, lock_differences
+from handover_sim.experiment.reference import compare_to_reference, reference_differences
 from handover_sim.experiment.report import summarise
 from handover_sim.experiment.runner import run_protocol
 
@@ -25,9 +26,9 @@ from handover_sim.experiment.runner import run_protocol
 def check_reference(table: pd.DataFrame, name: str) -> None:
     """Cell for cell against the reference in the locked environment; elsewhere a warning
     naming the packages that differ (the ranges of `check_result` still hold)."""
-    differences = lock_differences()
+    differences = reference_differences(name)
     if differences:
-        warnings.warn(f"not the locked environment ({'; '.join(differences)}): the {name} table is checked "
+        warnings.warn(f"not the reference environment ({'; '.join(differences)}): the {name} table is checked "
                       f"against ranges only, not cell for cell against experiments/reference/{name}.csv")
         return
     comparison = compare_to_reference(table, name)
