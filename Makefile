@@ -59,7 +59,7 @@ lock:
 drift:
 	rm -rf .venv-latest
 	$(PYTHON) -m venv .venv-latest
-	.venv-latest/bin/pip install --quiet --upgrade --upgrade-strategy eager -e '.[test]'
+	.venv-latest/bin/pip install --quiet --upgrade --upgrade-strategy eager -e '.[test,train]'
 	-.venv-latest/bin/handover-sim reference drift --out runs/drift-latest
 
 test-latest: drift

@@ -68,8 +68,12 @@ def _drift(args: argparse.Namespace) -> int:
     load_reference(args.experiment)  # a missing reference is refused before any trial runs
     differences = lock_differences()
     print("environment: " + ", ".join(f"{k} {v}" for k, v in environment().items()))
+    absent = [d for d in differences if "installed not installed" in d]
+    moved = [d for d in differences if d not in absent]
     print("this is the locked environment" if not differences else
-          f"{len(differences)} package(s) differ from the lock:\n  " + "\n  ".join(differences))
+          f"{len(moved)} package(s) at another version than the lock:\n  " + "\n  ".join(moved)
+          + (f"\n({len(absent)} locked package(s) not installed here, e.g. extras: "
+             f"{', '.join(d.split(':')[0] for d in absent)})" if absent else ""))
     table = run_protocol(args.experiment, args.out, workers=args.workers, resume=True, record="none")
     print(f"\n{args.experiment}: {len(table)} trials against the reference")
     print_comparison(compare_to_reference(table, args.experiment), most=args.most)
