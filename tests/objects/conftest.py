@@ -8,10 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from handover_sim import paths
-
-#: The shared reference data: ../shared next to the repository (CI and the workstation).
-REFERENCE_CSV = paths.ROOT.parent / "shared" / "reference" / "objects.csv"
+#: The object reference data the catalogue is tested against (docs/reference-data.md §3).
+REFERENCE_CSV = Path(__file__).resolve().parent.parent / "reference" / "objects.csv"
 
 #: A valid one-object file in the catalogue schema; tests break one field at a time.
 MINIMAL_OBJECT = """
@@ -51,9 +49,7 @@ mass_fraction = 0.4
 
 @pytest.fixture(scope="session")
 def reference_rows() -> dict[str, dict[str, str]]:
-    """Rows of shared/reference/objects.csv by object name (the independent reference)."""
-    if not REFERENCE_CSV.is_file():
-        pytest.skip(f"reference data not found at {REFERENCE_CSV} (shared/ must sit next to the repository)")
+    """Rows of tests/reference/objects.csv by object name (the independent reference)."""
     with REFERENCE_CSV.open(newline="") as handle:
         return {row["name"]: row for row in csv.DictReader(handle)}
 
