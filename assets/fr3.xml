@@ -1,7 +1,7 @@
 <!--
   Franka Research 3 with an ATI Gamma wrist force/torque sensor and a Franka Hand.
 
-  Written for handover_sim from the published numbers in shared/reference/fr3_and_hand.md
+  Written for handover_sim from the published numbers of docs/robot.md §1
   (link frames, joint and torque limits, inertias; Franka Hand; ATI Gamma). The world
   frame is the robot base frame (z up); collision geometry is primitive capsules.
 

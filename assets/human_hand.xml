@@ -1,6 +1,6 @@
 <!--
   Synthetic human receiver: a hand (palm, thumb pad, index and middle finger pads) on a
-  6-DOF impedance "arm" (DESIGN.md §5, issue 5).
+  6-DOF impedance "arm" (docs/human.md §1, issue 5).
 
   Frames. The arm base `base` is fixed at the shoulder; the slide joints x, y, z move the
   hand along the base's (world-aligned) axes and q = 0 puts the hand at its rest pose

@@ -14,7 +14,7 @@ from handover_sim.human.primitives import BEHAVIOURS, param_sections
 def test_library_loads_with_the_design_ranges(library):
     assert library.source == str(behaviours_file())
     assert set(param_sections()) == set(BEHAVIOURS)
-    # DESIGN.md §5 numbers.
+    # docs/human.md §2 numbers.
     assert library.arm.stiffness_n_per_m.as_list() == [200.0, 800.0]
     assert library.firm_grasp.grip_load_ratio.as_list() == [1.2, 2.0]
     assert library.touch_from_below.preload_n.as_list() == [0.2, 2.0]

@@ -45,7 +45,7 @@ def test_unknown_name_lists_valid_names():
 
 @pytest.mark.parametrize("name", ["active_sensing", "force_thr", "weight_thr"])
 def test_shipped_files_equal_defaults_and_paper(name):
-    """The shipped TOMLs hold the paper / DESIGN values (= the dataclass defaults), with
+    """The shipped TOMLs hold the paper's values and our start values (= the dataclass defaults), with
     the controller tuned on the pilot, the same for every method."""
     cls, cfg = load_policy_config(name)
     assert cfg == cls.config_class()
@@ -173,7 +173,7 @@ def test_a_partial_controller_table_keeps_the_tuned_values(tmp_path: Path):
     path.write_text('method = "force_thr"\n[controller]\nmax_velocity_mps = 0.2\n')
     _, config = load_policy_config(path)
     assert config.controller == dataclasses.replace(pilot_tuned(), max_velocity_mps=0.2)
-    assert config.controller.velocity_damping_per_s == 100.0  # tuned, not the DESIGN start 30
+    assert config.controller.velocity_damping_per_s == 100.0  # tuned, not the start value 30
 
 
 def test_shipped_policies_resolve_to_the_tuned_controller():
