@@ -19,6 +19,7 @@ import pandas as pd
 from scipy import stats
 
 from handover_sim.errors import ConfigError, HandoverSimError
+from handover_sim.experiment.document import Bullets, Figure, Section, Table, to_markdown, write_html
 from handover_sim.experiment.store import RunFolder
 
 OUTCOMES = ("success", "premature_release", "no_release", "sim_error")
@@ -177,63 +178,72 @@ def _fmt_pct(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f} %"
 
 
-def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> str:
+def markdown(summary: dict[str, Any], *, title: str = "handover_sim report", run_dir: str = "RUN_DIR") -> str:
+    """The report as Markdown (report.md, and what `report` prints)."""
+    return to_markdown(sections(summary, title=title, run_dir=run_dir))
+
+
+def sections(summary: dict[str, Any], *, title: str = "handover_sim report", run_dir: str = "RUN_DIR") -> list[Section]:
+    """The report's sections, rendered as report.md and report.html; `run_dir` names the
+    folder in the commands that open a failed trial's recording."""
     methods = summary["methods"]
-    lines = [f"# {title}", "", f"{summary['trials']} trials"
-             + (f", {summary['sim_errors']} simulation errors (excluded from rates)" if summary["sim_errors"] else ""),
-             ""]
-    lines += _settings_lines(summary)
-    lines += ["| method | success | 95 % CI (participants) | n | premature | no release | sim error | "
-              "handover time median (IQR) |", "|---|---|---|---|---|---|---|---|"]
+    intro = (f"{summary['trials']} trials"
+             + (f", {summary['sim_errors']} simulation errors (excluded from rates)" if summary["sim_errors"] else ""))
+    rows = []
     for name, m in methods.items():
         o, ht = m["outcomes"], m["handover_time_s"]
-        lines.append(
-            f"| {name} | {_fmt_pct(m['success_rate'])} | {_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])} | "
-            f"{m['n']} | {o['premature_release']} | {o['no_release']} | {o['sim_error']} | "
-            f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f}) |")
+        rows.append((name, _fmt_pct(m["success_rate"]), f"{_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])}",
+                     str(m["n"]), str(o["premature_release"]), str(o["no_release"]), str(o["sim_error"]),
+                     f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f})"))
+    overview = Table(columns=("method", "success", "95 % CI (participants)", "n", "premature", "no release",
+                              "sim error", "handover time median (IQR)"), rows=tuple(rows))
+    out = [Section(title, (intro,), level=1), *_settings_sections(summary),
+           Section(None, (overview, Figure(REPORT_PNG, "Success rate per method, 95 % CI across participants")))]
     paired = summary.get("paired") or []
     if paired:
         pairing = summary.get("pairing")
-        lines += ["", "## Paired comparisons" + (f" (pairing: {pairing})" if pairing else ""), "",
-                  "Success-rate difference (first − second) over the participant × object cells both methods ran, "
-                  "95 % t interval over per-participant differences; exact McNemar test on the discordant cells.", "",
-                  "| methods | difference | 95 % CI | cells | only first succeeds | only second succeeds | "
-                  "McNemar p |", "|---|---|---|---|---|---|---|"]
-        for c in paired:
-            lines.append(f"| {c['methods'][0]} − {c['methods'][1]} | {100 * c['difference']:+.1f} pp | "
-                         f"{100 * c['ci95'][0]:+.1f} – {100 * c['ci95'][1]:+.1f} pp | {c['cells']} | "
-                         f"{c['only_first_success']} | {c['only_second_success']} | {c['mcnemar_p']:.3g} |")
+        out.append(Section("Paired comparisons" + (f" (pairing: {pairing})" if pairing else ""), (
+            "Success-rate difference (first − second) over the participant × object cells both methods ran, "
+            "95 % t interval over per-participant differences; exact McNemar test on the discordant cells.",
+            Table(columns=("methods", "difference", "95 % CI", "cells", "only first succeeds",
+                           "only second succeeds", "McNemar p"),
+                  rows=tuple((f"{c['methods'][0]} − {c['methods'][1]}", f"{100 * c['difference']:+.1f} pp",
+                              f"{100 * c['ci95'][0]:+.1f} – {100 * c['ci95'][1]:+.1f} pp", str(c["cells"]),
+                              str(c["only_first_success"]), str(c["only_second_success"]), f"{c['mcnemar_p']:.3g}")
+                             for c in paired)))))
     for key, label in (("weight_class", "weight class"), ("first_behaviour", "first behaviour"), ("object", "object")):
         table = summary["breakdown"].get(key)
         if not table:
             continue
-        lines += ["", f"## Success by {label}", "", "| " + label + " | " + " | ".join(methods) + " |",
-                  "|---" * (len(methods) + 1) + "|"]
-        for group, rates in table.items():
-            lines.append(f"| {group} | " + " | ".join(_fmt_pct(rates.get(m, math.nan)) for m in methods) + " |")
+        out.append(Section(f"Success by {label}", (Table(
+            columns=(label, *methods), heat=True,
+            rows=tuple((group, *(_fmt_pct(rates.get(m, math.nan)) for m in methods)) for group, rates in table.items())),)))
     failures = summary["failures"]
     if failures:
-        lines += ["", "## Failed trials", "", "| trial | outcome | behaviours | first contact s | release s | "
-                  "peak lateral N | explanation |", "|---|---|---|---|---|---|---|"]
-        for f in failures:
-            lines.append(
-                f"| {f['trial_id']} | {f['outcome']} | {f.get('behaviours', '')} | "
-                f"{_num(f.get('first_contact_time_s'))} | {_num(f.get('release_time_s'))} | "
-                f"{_num(f.get('peak_lateral_force_n'))} | {f['explanation']} |")
-    return "\n".join(lines) + "\n"
+        recorded = [f"handover-sim view {run_dir} --web --trial {f['trial_id']}" if f.get("recording") else None
+                    for f in failures]
+        note = (f"Recorded failures open in a browser: `handover-sim view {run_dir} --web --trial ID` "
+                "(`--failed` for all of them; without `--web`, in the desktop viewer).",) if any(recorded) else ()
+        out.append(Section("Failed trials", (*note, Table(
+            columns=("trial", "outcome", "behaviours", "first contact s", "release s", "peak lateral N", "explanation"),
+            rows=tuple((f["trial_id"], f["outcome"], str(f.get("behaviours", "")), _num(f.get("first_contact_time_s")),
+                        _num(f.get("release_time_s")), _num(f.get("peak_lateral_force_n")), f["explanation"])
+                       for f in failures),
+            command_column="open in the web viewer", commands=tuple(recorded) if any(recorded) else ()))))
+    return out
 
 
-def _settings_lines(summary: dict[str, Any]) -> list[str]:
+def _settings_sections(summary: dict[str, Any]) -> list[Section]:
     groups = summary.get("settings")
     if groups is None:
         return []
     if all(not g["settings"] for g in groups):
-        return ["Settings: the defaults (no robot, sensing, policy or trial setting changed).", ""]
-    lines = ["## Settings (non-default)", ""]
+        return [Section(None, ("Settings: the defaults (no robot, sensing, policy or trial setting changed).",))]
+    items = []
     for g in groups:
         text = "; ".join(f"{k} = {json.dumps(v)}" for k, v in sorted(g["settings"].items())) or "the defaults"
-        lines.append(f"- {text}" + (f" ({g['trials']} trials)" if len(groups) > 1 else ""))
-    return lines + [""]
+        items.append(text + (f" ({g['trials']} trials)" if len(groups) > 1 else ""))
+    return [Section("Settings (non-default)", (Bullets(tuple(items)),))]
 
 
 def _num(x: Any) -> str:
@@ -285,7 +295,7 @@ def _read_trials(folder: RunFolder) -> pd.DataFrame:
 
 
 def write_report(run_dir: str | Path) -> dict[str, Any]:
-    """Build report.md, report.json and the PNG in the run folder; return the summary."""
+    """Build report.md, report.json, the PNG and report.html in the run folder; return the summary."""
     folder = RunFolder(run_dir)
     if not folder.directory.is_dir():
         raise ConfigError("run folder not found", file=folder.directory)
@@ -298,7 +308,21 @@ def write_report(run_dir: str | Path) -> dict[str, Any]:
         experiment = {}
     if experiment.get("pairing"):
         summary["pairing"] = experiment["pairing"]
-    (folder.directory / REPORT_MD).write_text(markdown(summary, title=f"handover_sim: {experiment.get('name', folder.directory.name)}"))
-    (folder.directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    _add_recordings(summary, folder)
+    document = sections(summary, title=f"handover_sim: {experiment.get('name', folder.directory.name)}",
+                        run_dir=str(run_dir))
     bar_chart(summary, folder.directory / REPORT_PNG)
+    (folder.directory / REPORT_MD).write_text(to_markdown(document))
+    (folder.directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    write_html(document, folder.directory)
     return summary
+
+
+def _add_recordings(summary: dict[str, Any], folder: RunFolder) -> None:
+    """Each failure's recording in the run folder (relative path), where one was kept."""
+    from handover_sim.viz.rrd import recording_path
+
+    for failure in summary["failures"]:
+        path = recording_path(folder.recordings, failure["trial_id"])
+        if path.is_file():
+            failure["recording"] = path.relative_to(folder.directory).as_posix()

@@ -20,6 +20,7 @@ from typing import Any
 import pandas as pd
 
 from handover_sim.errors import ConfigError
+from handover_sim.experiment.document import Figure, Section, Table, to_markdown, write_html
 from handover_sim.experiment.report import REPORT_JSON, REPORT_MD, summarise
 from handover_sim.experiment.store import RunFolder
 from handover_sim.experiment.sweep import is_sweep_folder, read_sweep_metadata
@@ -104,14 +105,21 @@ def _value(v: Any) -> str:
 
 
 def markdown(summary: dict[str, Any]) -> str:
-    lines = [f"# Sweep {summary['sweep']}", "",
-             f"{summary['trials']} of {summary['planned']} trials; base experiment {summary['experiment']}, "
-             f"{summary['combine']} of {len(summary['axes'])} axes, {len(summary['points'])} points. "
-             "Success rates in %, 95 % CI across participants (t interval); handover time median in s."]
+    """The sweep report as Markdown (report.md, and what `report` prints)."""
+    return to_markdown(sections(summary))
+
+
+def sections(summary: dict[str, Any]) -> list[Section]:
+    """The sweep report's sections, rendered as report.md and report.html: a table per
+    axis with its plot, then the ranking stability with its plot."""
+    plots = set(summary.get("plots") or [])
+    out = [Section(f"Sweep {summary['sweep']}", (
+        f"{summary['trials']} of {summary['planned']} trials; base experiment {summary['experiment']}, "
+        f"{summary['combine']} of {len(summary['axes'])} axes, {len(summary['points'])} points. "
+        "Success rates in %, 95 % CI across participants (t interval); handover time median in s.",), level=1)]
     for key, entries in summary["by_axis"].items():
         methods = list(dict.fromkeys(m for e in entries for m in e["methods"]))
-        lines += ["", f"## {key}", "", "| value | " + " | ".join(f"{m} success (CI) | {m} time" for m in methods)
-                  + " | n |", "|---" * (2 * len(methods) + 2) + "|"]
+        rows = []
         for e in entries:
             cells = []
             for m in methods:
@@ -120,21 +128,27 @@ def markdown(summary: dict[str, Any]) -> str:
                     f"{_pct(s['success_rate'])} ({_pct(s['ci95'][0])}–{_pct(s['ci95'][1])})",
                     "–" if s["handover_time_s"]["median"] is None else f"{s['handover_time_s']['median']:.2f}"]
             n = sum(s["n"] for s in e["methods"].values())
-            lines.append(f"| {_value(e['value'])} | " + " | ".join(cells) + f" | {n} |")
+            rows.append((_value(e["value"]), *cells, str(n)))
+        table = Table(columns=("value", *(c for m in methods for c in (f"{m} success (CI)", f"{m} time")), "n"),
+                      rows=tuple(rows))
+        figure = (Figure(plot_name(key), f"Success rate and handover time against {key}"),) \
+            if plot_name(key) in plots else ()
+        out.append(Section(key, (table, *figure)))
     st = summary["stability"]
-    lines += ["", "## Ranking stability", "", f"Criterion: {st['criterion']}; it holds at {st['holds']} of "
-              f"{st['points']} points.", "", "| point | " + " | ".join(a["key"] for a in summary["axes"])
-              + " | best | lead (points) | holds | trials |", "|---" * (len(summary["axes"]) + 5) + "|"]
+    axes = [a["key"] for a in summary["axes"]]
+    rows = []
     for p in summary["points"]:
         lead = p.get("lead")
         holds = {True: "yes", False: "no", None: "–"}[p.get("holds")]
-        lines.append(f"| {p['id']} | " + " | ".join(_value(p["axes"][a["key"]]) if a["key"] in p["axes"] else "base"
-                                              for a in summary["axes"])
-                     + f" | {', '.join(p.get('best', [])) or '–'} | {'–' if lead is None else f'{100 * lead:+.1f}'}"
-                     f" | {holds} | {p['trials']}/{p['planned']} |")
-    if summary.get("plots"):
-        lines += ["", "Plots: " + ", ".join(summary["plots"])]
-    return "\n".join(lines) + "\n"
+        rows.append((p["id"], *(_value(p["axes"][a]) if a in p["axes"] else "base" for a in axes),
+                     ", ".join(p.get("best", [])) or "–", "–" if lead is None else f"{100 * lead:+.1f}", holds,
+                     f"{p['trials']}/{p['planned']}"))
+    figure = (Figure(RANKING_PNG, f"{SUBJECT}'s lead over the better baseline at each point"),) \
+        if RANKING_PNG in plots else ()
+    out.append(Section("Ranking stability", (
+        f"Criterion: {st['criterion']}; it holds at {st['holds']} of {st['points']} points.",
+        Table(columns=("point", *axes, "best", "lead (points)", "holds", "trials"), rows=tuple(rows)), *figure)))
+    return out
 
 
 def plot_name(key: str) -> str:
@@ -142,7 +156,7 @@ def plot_name(key: str) -> str:
 
 
 def write_sweep_report(directory: str | Path) -> dict[str, Any]:
-    """Build report.md, report.json and one PNG per axis in the sweep folder."""
+    """Build report.md, report.json, one PNG per axis and report.html in the sweep folder."""
     from handover_sim.viz.sweep_plots import axis_plot, ranking_plot
 
     directory = Path(directory)
@@ -157,9 +171,11 @@ def write_sweep_report(directory: str | Path) -> dict[str, Any]:
     if any(p.get("lead") is not None for p in summary["points"]):
         ranking_plot(summary["points"], lead=LEAD, subject=SUBJECT, path=directory / RANKING_PNG)
         summary["plots"].append(RANKING_PNG)
-    (directory / REPORT_MD).write_text(markdown(summary))
+    document = sections(summary)
+    (directory / REPORT_MD).write_text(to_markdown(document))
     (directory / REPORT_JSON).write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    write_html(document, directory)
     return summary
 
 
-__all__ = ["markdown", "ranking", "summarise_sweep", "write_sweep_report"]
+__all__ = ["markdown", "ranking", "sections", "summarise_sweep", "write_sweep_report"]
