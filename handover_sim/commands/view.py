@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from handover_sim.errors import ConfigError
+from handover_sim.viz.web_viewer import DEFAULT_WEB_PORT
 
 #: Environment variables that tell a display is available (X11, Wayland).
 DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY")
@@ -21,8 +22,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="open recorded trials of a run folder in the rerun viewer",
         description="Open the rerun recordings (.rrd) of RUN_DIR/recordings in the rerun viewer (spawned as "
                     "its own process). Without a display (no DISPLAY or WAYLAND_DISPLAY) the files are "
-                    "printed instead, to copy or open elsewhere with `rerun FILE.rrd`. RUN_DIR may also be "
-                    "one .rrd file.",
+                    "printed instead, to copy or open elsewhere with `rerun FILE.rrd`, or serve them to a "
+                    "browser with --web (rerun's web viewer, bound to 127.0.0.1: it prints the URL to open and the "
+                    "`ssh -L` line that forwards its two ports from a remote machine; runs until Ctrl-C, then "
+                    "stops its server). RUN_DIR may also be one .rrd file.",
     )
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a protocol run folder (or one .rrd file)")
     which = parser.add_mutually_exclusive_group()
@@ -32,7 +35,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--list", action="store_true", help="list the recorded trials with their outcome and exit")
     parser.add_argument("--print", dest="print_only", action="store_true",
                         help="print the files instead of spawning the viewer")
+    web = parser.add_argument_group("web viewer (--web)")
+    web.add_argument("--web", action="store_true",
+                     help="serve the selected recordings with the trial layout in rerun's web viewer and print the "
+                          "URL to open in a browser (the way to look at recordings without a display); Ctrl-C stops")
+    web.add_argument("--port", type=_port, default=None, metavar="N",
+                     help=f"the web page's port (default {DEFAULT_WEB_PORT}; 0 = any free port); the recordings are "
+                          "served on the next port, N + 1")
+    web.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
+                     help="address to listen on (default 127.0.0.1: this machine only, reach it from elsewhere with "
+                          "the printed ssh -L line; 0.0.0.0 serves every network, without any access control)")
     parser.set_defaults(func=_run)
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--port wants a port number 0–65534, got {text!r}") from None
+    if not 0 <= port <= 65534:
+        raise argparse.ArgumentTypeError(f"--port wants a port number 0–65534 (the data port is N + 1), got {port}")
+    return port
 
 
 @dataclass(frozen=True)
@@ -137,10 +160,16 @@ def _run(args: argparse.Namespace) -> int:
     chosen = _select(trials, args, run_dir)
     files = [str(t.path) for t in chosen]
     layout = str(blueprint_file())
+    if args.web:
+        return serve_web([layout, *files], port=args.port, bind=args.bind)
+    if args.port is not None or args.bind != "127.0.0.1":
+        raise ConfigError("--port and --bind are options of --web", field="--port" if args.port is not None else "--bind")
     if args.print_only or not has_display():
         if not args.print_only:
-            print("no display (DISPLAY / WAYLAND_DISPLAY unset); open these where a display is available with "
-                  f"`rerun {layout} FILE.rrd …` (the .rbl is the viewer layout):", file=sys.stderr)
+            print("no display (DISPLAY / WAYLAND_DISPLAY unset): look at them in a browser with "
+                  f"`handover-sim view {args.run_dir} --web` (add --failed or --trial ID as here), or open these "
+                  f"where a display is available with `rerun {layout} FILE.rrd …` (the .rbl is the viewer layout):",
+                  file=sys.stderr)
         print("\n".join(files))
         return 0
     # The viewer binary ships in the rerun-sdk wheel; run it detached so this command returns.
@@ -148,3 +177,33 @@ def _run(args: argparse.Namespace) -> int:
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     print(f"opened the rerun viewer on {len(files)} recording{'s' if len(files) != 1 else ''}")
     return 0
+
+
+def serve_web(files: list[str], *, port: int | None, bind: str) -> int:
+    """Serve `files` (layout first) in rerun's web viewer until Ctrl-C or SIGTERM; then stop it."""
+    import signal
+
+    from handover_sim.viz.web_viewer import WebViewer
+
+    viewer = WebViewer(files, web_port=DEFAULT_WEB_PORT if port is None else port, bind=bind)
+
+    def terminate(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        viewer.start()
+        count = len(files) - 1
+        print(f"serving {count} recording{'s' if count != 1 else ''} in rerun's web viewer; open\n\n    {viewer.url}\n\n"
+              f"in a browser on this machine. From another machine, forward both ports first:\n\n"
+              f"    {viewer.ssh_line()}\n\nthen open the same URL there. Ctrl-C stops the server.", flush=True)
+        code = viewer.wait()
+        print(f"handover-sim view: the web viewer exited by itself (code {code}): {viewer.output().strip()[-800:]}",
+              file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("stopping the web viewer", file=sys.stderr)
+        return 0
+    finally:
+        viewer.stop()
+        signal.signal(signal.SIGTERM, previous)
