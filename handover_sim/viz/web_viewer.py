@@ -44,8 +44,10 @@ def rerun_command() -> list[str]:
 
 
 def port_is_free(port: int, bind: str = "127.0.0.1") -> bool:
-    """Whether a TCP server could listen on `bind:port` now."""
+    """Whether a TCP server could listen on `bind:port` now (as servers do, with
+    SO_REUSEADDR: connections of a stopped server in TIME_WAIT do not hold the port)."""
     with socket.socket(socket.AF_INET6 if ":" in bind else socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             sock.bind((bind, port))
         except OSError:
@@ -66,6 +68,13 @@ def _listening(host: str, port: int) -> bool:
             return True
     except OSError:
         return False
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent dies (Linux prctl PR_SET_PDEATHSIG)."""
+    import ctypes
+
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM, 0, 0, 0)
 
 
 class WebViewer:
@@ -120,9 +129,11 @@ class WebViewer:
         command = [*rerun_command(), "--serve-web", "--bind", self.bind, "--port", str(self.grpc_port),
                    "--web-viewer-port", str(self.web_port), *self.files]
         self._log = tempfile.TemporaryFile()
-        # Its own session and process group: stop() ends the server and anything it spawned.
+        # Its own session and process group: stop() ends the server and anything it spawned;
+        # on Linux it also gets SIGTERM should this process die without stopping it (SIGKILL).
         self._process = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=self._log,
-                                         stderr=subprocess.STDOUT, start_new_session=True)
+                                         stderr=subprocess.STDOUT, start_new_session=True,
+                                         preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         atexit.register(self.stop)
         deadline = time.monotonic() + timeout_s
         while not (_listening(self.host, self.web_port) and _listening(self.host, self.grpc_port)):
@@ -148,9 +159,15 @@ class WebViewer:
         return self._log.read().decode("utf-8", "replace")
 
     def wait(self) -> int:
-        """Block until the server exits (e.g. Ctrl-C); its exit code."""
+        """Block until the server exits; its exit code. Waits in short slices, so that
+        Ctrl-C or SIGTERM is handled at once even when the OS hands the signal to
+        another thread (a blocking wait would only see it when the server ends)."""
         assert self._process is not None, "start() first"
-        return self._process.wait()
+        while True:
+            try:
+                return self._process.wait(timeout=0.2)
+            except subprocess.TimeoutExpired:
+                continue
 
     def stop(self) -> None:
         """End the server's process group: SIGTERM, then SIGKILL after `STOP_TIMEOUT_S`."""
