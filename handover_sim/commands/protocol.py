@@ -86,5 +86,5 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     summary = write_report(args.out)
     if not args.no_report:
-        print(markdown(summary, title=f"{args.experiment}: {args.out}"), end="")
+        print(markdown(summary, title=f"{args.experiment}: {args.out}", run_dir=str(args.out)), end="")
     return 0

@@ -10,7 +10,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "report",
         help="summarise a run folder: success rates with 95 %% CIs, outcomes, times, breakdowns",
-        description="Build report.md, report.json and success_rates.png in RUN_DIR from its trial table "
+        description="Build report.md, report.json, success_rates.png and report.html (one self-contained page: "
+                    "charts, tables, the failed trials with the command that opens each in the web viewer) in "
+                    "RUN_DIR from its trial table "
                     "and print the Markdown table (or the JSON with --json).",
     )
     parser.add_argument("run_dir", help="a folder written by `handover-sim protocol` or `handover-sim sweep`")
@@ -32,5 +34,5 @@ def _run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
     else:
-        print(markdown(summary, title=f"handover_sim: {args.run_dir}"), end="")
+        print(markdown(summary, title=f"handover_sim: {args.run_dir}", run_dir=str(args.run_dir)), end="")
     return 0

@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from handover_sim.cli import main
-from handover_sim.experiment.report import summarise, t_interval
+from handover_sim.experiment.report import summarise, t_interval, write_report
 from handover_sim.experiment.store import RunFolder
 
 
@@ -115,3 +115,68 @@ def test_report_shows_the_non_default_settings_at_the_top(tmp_path, capsys):
     table["settings"] = "{}"
     assert "the defaults" in markdown(summarise(table))
     json.dumps(summary)  # the --json output
+
+
+def _report_run(tmp_path):
+    """A run folder of `_table()` with one failed trial's recording kept."""
+    from handover_sim.viz.rrd import recording_path
+
+    folder = RunFolder(tmp_path / "run")
+    folder.prepare(resume=False)
+    table = _table()
+    folder.append(table.to_dict("records"))
+    failed = table[table["outcome"] != "success"]["trial_id"].iloc[0]
+    folder.recordings.mkdir(exist_ok=True)
+    recording_path(folder.recordings, failed).write_bytes(b"not read by the report")
+    return folder, failed
+
+
+def test_report_html_has_every_heading_and_table_of_report_md(tmp_path):
+    import base64
+    import html
+    import re
+
+    folder, failed = _report_run(tmp_path)
+    summary = write_report(folder.directory)
+    md = (folder.directory / "report.md").read_text()
+    page = (folder.directory / "report.html").read_text()
+    headings = [line.lstrip("#").strip() for line in md.splitlines() if line.startswith("#")]
+    assert {"Paired comparisons", "Success by weight class", "Failed trials"} <= {h.split(" (")[0] for h in headings}
+    for heading in headings:
+        assert re.search(rf"<h[12] id=\"[a-z0-9-]+\">{re.escape(heading)}</h[12]>", page), heading
+    # the same tables, with the same header rows, in the same order
+    lines = md.splitlines()
+    md_tables = [line for line, below in zip(lines, lines[1:]) if line.startswith("| ") and below.startswith("|---")]
+    html_tables = re.findall(r"<thead><tr>(.*?)</tr></thead>", page)
+    assert len(html_tables) == len(md_tables) == 6
+    for md_head, html_head in zip(md_tables, html_tables):
+        columns = [c.strip() for c in md_head.strip("|").split("|")]
+        assert re.findall(r"<th>(.*?)</th>", html_head)[:len(columns)] == columns
+    # every cell of the tables as text
+    for row in lines:
+        if row.startswith("| "):
+            for cell in row.strip("|").split("|"):
+                assert f">{html.escape(cell.strip())}</t" in page, cell
+    # self-contained: no URL to fetch, the chart inline and the same bytes as the PNG
+    assert not re.search(r"(src|href)=\"(?!data:|#)", page) and "http://" not in page and "https://" not in page
+    (data,) = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert base64.b64decode(data) == (folder.directory / "success_rates.png").read_bytes()
+    # the recorded failure has its command, the others say they were not recorded
+    assert f"handover-sim view {folder.directory} --web --trial {failed}</code>" in page
+    assert page.count("<td>not recorded</td>") == len(summary["failures"]) - 1
+    assert summary["failures"][[f["trial_id"] for f in summary["failures"]].index(failed)]["recording"] \
+        == f"recordings/{failed.replace('/', '__')}.rrd"
+
+
+def test_sweep_report_html_has_its_plots(tmp_path):
+    import re
+
+    from tests.experiment.test_sweep_report import _folder
+    from handover_sim.experiment.sweep_report import write_sweep_report
+
+    directory, _ = _folder(tmp_path)
+    summary = write_sweep_report(directory)
+    page = (directory / "report.html").read_text()
+    assert len(re.findall(r'<img src="data:image/png;base64,', page)) == len(summary["plots"]) == 3
+    for heading in ("robot.gripper_latency_s", "cohort_seed", "Ranking stability"):
+        assert f">{heading}</h2>" in page
