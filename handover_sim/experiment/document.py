@@ -113,7 +113,7 @@ code { font: .9em ui-monospace, "SFMono-Regular", Menlo, monospace; background: 
        border-radius: 3px; }
 td code.command { user-select: all; white-space: nowrap; }
 figure { margin: 1em 0; }
-figure img { max-width: 100%; border: 1px solid #d7dbe2; }
+figure img { max-width: min(100%, 560px); border: 1px solid #d7dbe2; }
 figcaption { font-size: .9em; color: #5a6372; }
 .scroll { overflow-x: auto; }
 """
