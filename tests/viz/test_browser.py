@@ -26,8 +26,9 @@ pytestmark = pytest.mark.skipif(missing_reason() is not None, reason=missing_rea
 #: and the mug falls (premature release, ~1.7 s simulated).
 TRIAL = ["--object", "mug", "--participant", "P03", "--method", "force_thr", "--behaviour", "touch_from_below",
          "--max-duration", "4"]
-#: How long the viewer may take to render on a loaded 2-core machine (s).
-RENDER_TIMEOUT_S = 150
+#: How long the viewer may take to render (s): its WebAssembly is compiled and the
+#: layout drawn in software; on a 2-core machine loaded ~15-fold this took 180-210 s.
+RENDER_TIMEOUT_S = 280
 #: Texts of the web viewer's crash and load-error pages (its index.html).
 CRASH_TEXTS = ("Rerun has crashed", "An error occurred during loading")
 
@@ -60,28 +61,34 @@ def test_a_failed_trial_renders_in_the_web_viewer(failed_trial, tmp_path):
     with WebViewer([blueprint_file(), failed_trial], web_port=free_port()) as viewer, chromium() as browser:
         page = browser.page
         start = time.monotonic()
+
+        def screenshot(name: str):
+            left_ms = max(30.0, RENDER_TIMEOUT_S - (time.monotonic() - start)) * 1000
+            return picture(page.screenshot(path=tmp_path / name, timeout=left_ms))
+
         page.goto(viewer.url, wait_until="load", timeout=RENDER_TIMEOUT_S * 1000)
-        loading = picture(page.screenshot(path=tmp_path / "viewer_loading.png", timeout=RENDER_TIMEOUT_S * 1000))
+        loading = screenshot("viewer_loading.png")
         shots = []
-        while time.monotonic() - start < RENDER_TIMEOUT_S:
-            time.sleep(2)
-            shot = picture(page.screenshot(path=tmp_path / "viewer_failed_trial.png",
-                                           timeout=RENDER_TIMEOUT_S * 1000))
-            shots.append((round(time.monotonic() - start), shot))
+
+        def rendered(shot) -> bool:
             # The whole layout is drawn: far more drawn pixels and colours than the loading screen.
-            if shot.content > max(0.08, 5 * loading.content) and shot.colours > 2 * loading.colours:
-                # one more after the plots settled, for the picture kept
-                time.sleep(3)
-                shot = picture(page.screenshot(path=tmp_path / "viewer_failed_trial.png",
-                                               timeout=RENDER_TIMEOUT_S * 1000))
-                break
+            return shot.content > max(0.08, 5 * loading.content) and shot.colours > 2 * loading.colours
+
+        shot = loading
+        while time.monotonic() - start < RENDER_TIMEOUT_S and not rendered(shot):
+            time.sleep(2)
+            shot = screenshot("viewer_failed_trial.png")
+            shots.append((round(time.monotonic() - start), str(shot)))
+        if rendered(shot):  # one more once the plots have settled, for the picture kept
+            time.sleep(2)
+            shot = screenshot("viewer_failed_trial.png")
         text = page.inner_text("body")
         errors = [line for line in browser.console if "crashed" in line or "panicked" in line]
     _keep(tmp_path / "viewer_failed_trial.png", loading=str(loading), rendered=str(shot), polls=shots,
           seconds=round(time.monotonic() - start))
     assert not any(t in text for t in CRASH_TEXTS) and not errors, (text[:400], errors)
     assert loading.content < 0.03, f"the first screenshot is not the loading screen: {loading}"
-    assert shot.content > max(0.08, 5 * loading.content) and shot.colours > 2 * loading.colours, (
+    assert rendered(shot), (
         f"after {time.monotonic() - start:.0f} s the viewer still looks like its loading screen "
         f"({loading}): {shots}")
 
