@@ -44,7 +44,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           "served on the next port, N + 1")
     web.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
                      help="address to listen on (default 127.0.0.1: this machine only, reach it from elsewhere with "
-                          "the printed ssh -L line; 0.0.0.0 serves every network, without any access control)")
+                          "the printed ssh -L line); an address of this machine's network serves that network, "
+                          "without any access control, and the printed URL names it")
     parser.set_defaults(func=_run)
 
 

@@ -99,19 +99,20 @@ def _markdown_block(block: Block) -> str:
 _CSS = """
 body { font: 15px/1.45 system-ui, -apple-system, "Segoe UI", sans-serif; color: #1d2330; margin: 0;
        background: #f6f7f9; }
-main { max-width: 1100px; margin: 0 auto; padding: 1.5em 2em 4em; background: #fff; min-height: 100vh; }
+main { max-width: 1400px; margin: 0 auto; padding: 1.5em 2em 4em; background: #fff; min-height: 100vh; }
 h1 { font-size: 1.6em; border-bottom: 3px solid #1f77b4; padding-bottom: .3em; }
 h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #d7dbe2; padding-bottom: .2em; }
 nav { font-size: .9em; margin: .5em 0 1.5em; }
 nav a { margin-right: 1em; color: #1f77b4; text-decoration: none; white-space: nowrap; }
-table { border-collapse: collapse; margin: .8em 0; font-variant-numeric: tabular-nums; }
+table { border-collapse: collapse; margin: .8em 0; font-size: .9em; font-variant-numeric: tabular-nums; }
 th, td { border: 1px solid #d7dbe2; padding: .3em .6em; text-align: left; vertical-align: top; }
 th { background: #eef1f5; font-weight: 600; }
 tbody tr:nth-child(even) td:not(.heat) { background: #fafbfc; }
 td.heat { text-align: right; }
 code { font: .9em ui-monospace, "SFMono-Regular", Menlo, monospace; background: #eef1f5; padding: .1em .3em;
        border-radius: 3px; }
-td code.command { user-select: all; white-space: nowrap; }
+td code.command { user-select: all; font-size: .8em; }
+td { min-width: 3em; }
 figure { margin: 1em 0; }
 figure img { max-width: min(100%, 560px); border: 1px solid #d7dbe2; }
 figcaption { font-size: .9em; color: #5a6372; }

@@ -225,8 +225,10 @@ def sections(summary: dict[str, Any], *, title: str = "handover_sim report", run
         note = (f"Recorded failures open in a browser: `handover-sim view {run_dir} --web --trial ID` "
                 "(`--failed` for all of them; without `--web`, in the desktop viewer).",) if any(recorded) else ()
         out.append(Section("Failed trials", (*note, Table(
-            columns=("trial", "outcome", "behaviours", "first contact s", "release s", "peak lateral N", "explanation"),
-            rows=tuple((f["trial_id"], f["outcome"], str(f.get("behaviours", "")), _num(f.get("first_contact_time_s")),
+            columns=("trial", "outcome", "reason", "behaviours", "first contact s", "release s", "peak lateral N",
+                     "explanation"),
+            rows=tuple((f["trial_id"], f["outcome"], str(f.get("reason") or "–"), str(f.get("behaviours", "")),
+                        _num(f.get("first_contact_time_s")),
                         _num(f.get("release_time_s")), _num(f.get("peak_lateral_force_n")), f["explanation"])
                        for f in failures),
             command_column="open in the web viewer", commands=tuple(recorded) if any(recorded) else ()))))

@@ -138,3 +138,16 @@ def test_ctrl_c_stops_the_command_and_its_server(recording):
     assert process.returncode == 0, err
     assert f"http://127.0.0.1:{port}/" in out and "stopping the web viewer" in err
     assert not _servers(port) and port_is_free(port) and port_is_free(port + 1)
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--web", "--port", "70000"], "--port wants a port number 0–65534"),
+    (["--web", "--port", "x"], "--port wants a port number"),
+    (["--port", "9300"], "--port and --bind are options of --web"),
+])
+def test_bad_web_arguments_exit_2_naming_the_option(recording, extra, words, capsys):
+    try:
+        code = main(["view", str(recording), *extra])
+    except SystemExit as stop:  # argparse
+        code = int(stop.code)
+    assert code == 2 and words in capsys.readouterr().err
