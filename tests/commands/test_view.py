@@ -139,3 +139,24 @@ def test_failed_when_every_recorded_trial_succeeded(tmp_path, capsys):
                    "plan_index": 0}]).to_parquet(tmp_path / "trials.parquet")
     assert main(["view", str(tmp_path), "--failed"]) == 2
     assert "no failed trial is recorded" in capsys.readouterr().err
+
+
+def test_web_serves_the_selected_recordings_with_the_layout(run_dir, monkeypatch):
+    served = {}
+
+    def serve_web(files, *, port, bind):
+        served.update(files=files, port=port, bind=bind)
+        return 0
+
+    monkeypatch.setattr(view, "serve_web", serve_web)
+    assert main(["view", str(run_dir), "--failed", "--web", "--port", "9400"]) == 0
+    layout, *files = served["files"]
+    assert layout.endswith(".rbl") and (served["port"], served["bind"]) == (9400, "127.0.0.1")
+    table = RunFolder(run_dir).load()
+    failed = table[table["outcome"] != "success"]["trial_id"]
+    assert sorted(files) == sorted(str(run_dir / "recordings" / recording_filename(t)) for t in failed)
+
+
+def test_without_display_the_message_points_to_web(run_dir, capsys, no_display):
+    assert main(["view", str(run_dir)]) == 0
+    assert f"handover-sim view {run_dir} --web" in capsys.readouterr().err
