@@ -20,7 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run every trial of EXPERIMENT (a name in experiments/ or a TOML path) with a process "
                     "pool and a progress bar. Finished trials are appended atomically to "
                     "OUT/trials/ (a Parquet dataset), so an interrupted run (Ctrl-C keeps every finished "
-                    "trial) continues with --resume.",
+                    "trial) continues with --resume. Then writes the report (OUT/report.md, report.json, "
+                    "success_rates.png and report.html, to open in a browser) and prints it.",
     )
     parser.add_argument("experiment", nargs="?", default="paper",
                         help="experiment name (paper, pilot, smoke) or path (default: paper)")

@@ -14,7 +14,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "experiment, 'cohort_seed' or 'population.<key into the population model>'; see "
                     "handover_sim/experiment/sweep.py for the file format). Every point is validated before "
                     "the first trial; all trials go into one store OUT/trials/ with the columns 'point' and "
-                    "'axis.<key>'. An interrupted sweep continues with --resume. Then prints the sweep report.",
+                    "'axis.<key>'. An interrupted sweep continues with --resume. Then writes the sweep report "
+                    "(OUT/report.md, report.json, one plot per axis and report.html, to open in a browser) and "
+                    "prints it.",
     )
     parser.add_argument("sweep", help="sweep file (TOML), e.g. experiments/demo_sweep.toml")
     parser.add_argument("--out", required=True, help="sweep folder (created; must not hold results unless --resume)")
