@@ -200,6 +200,11 @@ class RunFolder:
         except OSError as err:
             raise ConfigError(f"output folder is not writable: {err.strerror}", file=d) from None
 
+    def lock(self) -> None:
+        """Take the folder's writer lock (one writing process per folder; `close` lets go)."""
+        if getattr(self, "_writer", None) is None:
+            self._writer = hold_writer_lock(self.directory)
+
     def begin(self, experiment: dict[str, Any], specs: Sequence[Any], *, resume: bool,
               command: list[str], fingerprints: Mapping[str, tuple[str, Callable]] | None = None) -> set[str]:
         """Prepare the folder for `experiment` (its resolved definition) and the full plan
@@ -207,7 +212,7 @@ class RunFolder:
         to this experiment and (`fingerprints`: trial id → planned fingerprint, what-differs
         function) ran its content. Writes the metadata; returns the stored trials' ids."""
         self.prepare(resume=resume)
-        self._writer = hold_writer_lock(self.directory)  # one writing process per folder
+        self.lock()
         experiment = jsonable(experiment)
         fingerprint = experiment_fingerprint(experiment)
         if resume:

@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.executors import make_executor
 from handover_sim.experiment.plan import ContentResolver
-from handover_sim.experiment.runner import _run_one, refuse_mixed_content
+from handover_sim.experiment.runner import _lost, _run_one, refuse_mixed_content
 from handover_sim.experiment.store import RunFolder, write_json
 from handover_sim.trial.job import TrialJob
 from handover_sim.experiment.sweep import (SWEEP_FILE, PreparedPoint, SweepConfig, axis_column, load_sweep,
@@ -32,7 +32,7 @@ def _run_rows(jobs: list[tuple[TrialJob, str | None, str]], folder: RunFolder, e
               columns: Mapping[str, Mapping[str, Any]], on_row: Callable[[dict[str, Any]], None]) -> None:
     """Run trial jobs (the runner's job function, any executor), add each row's point
     columns, append it to the store as it finishes."""
-    for row in executor.map_unordered(_run_one, jobs):
+    for row in executor.map_unordered(_run_one, jobs, lost=_lost):
         row = row | dict(columns[row["trial_id"]])
         folder.append([row])
         on_row(row)
@@ -50,13 +50,24 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
               record: str = "none") -> Any:
     """Run (or resume) a sweep into DIR; returns the table of all points' trials.
 
-    `executor` is "local", "ray" or an object with `map_unordered` (tests)."""
-    import pandas as pd
-    from tqdm import tqdm
-
+    `executor` is "local", "ray" or an object with `map_unordered` (tests). The folder's
+    writer lock is held from the start: a second sweep (or protocol) on DIR is refused."""
     sweep = load_sweep(sweep_file)
     folder = RunFolder(Path(out).resolve())  # point files name absolute paths: one spelling of DIR
     folder.prepare(resume=resume)
+    folder.lock()  # before anything is read or written: another sweep may be writing DIR
+    try:
+        return _run_locked(sweep, folder, workers=workers, executor=executor, address=address, resume=resume,
+                           progress=progress, record=record)
+    finally:
+        folder.close()
+
+
+def _run_locked(sweep: SweepConfig, folder: RunFolder, *, workers: int, executor: Any, address: str | None,
+                resume: bool, progress: bool, record: str) -> Any:
+    import pandas as pd
+    from tqdm import tqdm
+
     previous_path = folder.directory / SWEEP_FILE
     if not resume and previous_path.exists():
         raise ConfigError(f"already holds {SWEEP_FILE}; pass --resume to continue it or choose another --out",
@@ -98,7 +109,7 @@ def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, exec
         _run_rows([(resolver.job(s), recordings, record) for s in todo], folder, engine, columns, on_row)
     finally:
         bar.close()
-        folder.close()
+        folder.flush()
     table = folder.load()
     return table if len(table) else pd.DataFrame()
 
