@@ -45,3 +45,9 @@ class ModelError(HandoverSimError):
 
 class SimulationError(HandoverSimError):
     """The simulation diverged (non-finite state) or MuJoCo raised a warning."""
+
+
+class TrialTimeout(BaseException):
+    """A trial ran past its wall-clock limit (`[trial] wall_limit_s`). A BaseException,
+    so that a user policy's `except Exception` cannot swallow it; the trial's row says
+    why it ended."""

@@ -61,7 +61,7 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.overrides import parse_set
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.executors import interrupt_exit_code
-    from handover_sim.experiment.runner import run_protocol
+    from handover_sim.experiment.runner import error_summary, run_protocol
 
     use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
     overrides = parse_set(args.set)
@@ -87,4 +87,7 @@ def _run(args: argparse.Namespace) -> int:
     summary = write_report(args.out)
     if not args.no_report:
         print(markdown(summary, title=f"{args.experiment}: {args.out}"), end="")
-    return 0
+    errors = error_summary(table)
+    if errors:
+        print(f"handover-sim protocol: {errors}", file=sys.stderr)
+    return 1 if errors else 0

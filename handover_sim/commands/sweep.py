@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,6 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.sweep_report import markdown, write_sweep_report
+    from handover_sim.experiment.runner import error_summary
     from handover_sim.experiment.sweep_run import run_sweep
 
     table = run_sweep(args.sweep, args.out, workers=args.workers, executor=args.executor, address=args.address,
@@ -43,4 +45,7 @@ def _run(args: argparse.Namespace) -> int:
     summary = write_sweep_report(args.out)
     if not args.no_report:
         print(markdown(summary), end="")
-    return 0
+    errors = error_summary(table)
+    if errors:
+        print(f"handover-sim sweep: {errors}", file=sys.stderr)
+    return 1 if errors else 0

@@ -114,6 +114,7 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.trial.fingerprint import settings_of
     from handover_sim.human.behaviours import OVERRIDES
     from handover_sim.objects import get_object
+    from handover_sim.policy.loading import load_policy
     from handover_sim.trial.run import run_trial
     from handover_sim.viz.recorder import TrialRecorder
 
@@ -125,6 +126,10 @@ def _run(args: argparse.Namespace) -> int:
     obj = get_object(args.object)
     require_hold(obj)  # a user's object file: the robot must hold it (cached by content)
     settings, robot, sensing, policy = trial_settings(args.set, args.method, args.max_duration)
+    try:
+        load_policy(args.method, policy or None, override_prefix=f"policy.{args.method}")  # builds it once
+    except ConfigError as err:
+        raise (ConfigError(err.message, file=err.file, field="--method") if err.field is None else err) from None
     spec = TrialSpec(trial_id=f"{args.participant}/{obj.name}/{args.method}", experiment="cli",
                      participant=args.participant, population=args.population, object=args.object,
                      method=args.method, session_order=0, plan_index=0, seed=args.seed,

@@ -25,6 +25,7 @@ import threading
 import time
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, Literal, Protocol, TypeVar
 
 from handover_sim.errors import ConfigError
@@ -54,9 +55,11 @@ def interrupt_exit_code() -> int:
 
 
 class Executor(Protocol):
-    """Runs `fn` on every item and yields results as they finish (any order)."""
+    """Runs `fn` on every item and yields results as they finish (any order); an item
+    whose worker process died yields `lost(item, reason)` where the engine can tell."""
 
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]: ...
+    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
+                      lost: Callable[[T, str], R] | None = None) -> Iterator[R]: ...
 
 
 class _Interrupts:
@@ -89,7 +92,8 @@ class _Interrupts:
 class SerialExecutor:
     """In this process, one after another (debugging, `--workers 1`)."""
 
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
+                      lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
         with _Interrupts() as interrupts:
             for item in items:
                 if interrupts.requested:
@@ -127,48 +131,84 @@ def _worker_init(parent: int) -> None:
 
 
 class ProcessExecutor:
-    """A local process pool with at most `IN_FLIGHT_PER_WORKER × workers` jobs queued."""
+    """A local process pool with at most `IN_FLIGHT_PER_WORKER × workers` jobs queued.
+
+    A worker process that dies (a job's `os._exit`, a crash in compiled code) breaks the
+    pool: the jobs then in flight are each run again alone in a fresh one-worker pool,
+    and the one whose process dies again gets `lost(item, reason)` as its result (without
+    `lost`, an error naming the exit code); the pool is rebuilt for the rest."""
 
     def __init__(self, workers: int) -> None:
         if workers < 1:
             raise ConfigError(f"--workers must be ≥ 1, got {workers}", field="workers")
         self.workers = workers
 
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
+                      lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
         queue = deque(items)
+        with _Interrupts() as interrupts:
+            while queue:
+                suspects = yield from self._run_pool(fn, queue, self.workers, interrupts)
+                for item in suspects:  # the pool broke: find the job that broke it
+                    alone = deque([item])
+                    if (yield from self._run_pool(fn, alone, 1, interrupts)):
+                        code = self._last_exit
+                        reason = f"the trial's worker process died (exit code {code})"
+                        if lost is None:
+                            raise RuntimeError(f"a job's worker process died (exit code {code})")
+                        yield lost(item, reason)
+
+    def _run_pool(self, fn: Callable[[T], R], queue: deque, workers: int,
+                  interrupts: _Interrupts) -> Iterator[R]:
+        """Run `queue`'s items in a fresh pool of `workers`; returns the items in flight
+        when the pool broke (then the rest stays in `queue`), else []."""
         # fork on Linux: workers start at once with the parent's imports, and are the
         # children of the thread that submits (what PR_SET_PDEATHSIG watches).
         context = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
-        pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context, initializer=_worker_init,
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_init,
                                    initargs=(os.getpid(),))
-        inflight: set[Future] = set()
+        inflight: dict[Future, T] = {}
         finished = False
-        with _Interrupts() as interrupts:
-            try:
-                while queue or inflight:
-                    if interrupts.requested:
-                        raise KeyboardInterrupt
-                    # The signals blocked while the first submit forks the workers, so
-                    # none can get one before its initializer ignores it.
-                    signal.pthread_sigmask(signal.SIG_BLOCK, set(INTERRUPT_SIGNALS))
-                    try:
-                        while queue and len(inflight) < IN_FLIGHT_PER_WORKER * self.workers:
-                            inflight.add(pool.submit(fn, queue.popleft()))
-                    finally:
-                        signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
-                    done, _ = wait(inflight, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        inflight.discard(future)
-                        yield future.result()
-                finished = True
-            except KeyboardInterrupt:
-                # Keep what the workers have finished; abandon the rest.
-                for future in [f for f in inflight if f.done() and not f.cancelled() and f.exception() is None]:
-                    inflight.discard(future)
+        broken: list[T] = []
+        try:
+            while queue or inflight:
+                if interrupts.requested:
+                    raise KeyboardInterrupt
+                # The signals blocked while the first submit forks the workers, so
+                # none can get one before its initializer ignores it.
+                signal.pthread_sigmask(signal.SIG_BLOCK, set(INTERRUPT_SIGNALS))
+                try:
+                    while queue and not broken and len(inflight) < IN_FLIGHT_PER_WORKER * workers:
+                        item = queue.popleft()
+                        try:
+                            inflight[pool.submit(fn, item)] = item
+                        except BrokenProcessPool:  # broke before its futures say so
+                            queue.appendleft(item)
+                            break
+                finally:
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
+                done, _ = wait(inflight, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                for future in done:
+                    item = inflight.pop(future)
+                    if isinstance(future.exception(), BrokenProcessPool):
+                        broken.append(item)
+                        continue
                     yield future.result()
-                raise
-            finally:
-                _stop(pool, graceful=finished)
+                if (broken or pool._broken) and not inflight:
+                    codes = [p.exitcode for p in (getattr(pool, "_processes", None) or {}).values()
+                             if p.exitcode not in (None, 0)]
+                    self._last_exit = codes[0] if codes else "unknown"
+                    return broken
+            finished = True
+            return []
+        except KeyboardInterrupt:
+            # Keep what the workers have finished; abandon the rest.
+            for future in [f for f in inflight if f.done() and not f.cancelled() and f.exception() is None]:
+                inflight.pop(future)
+                yield future.result()
+            raise
+        finally:
+            _stop(pool, graceful=finished)
 
 
 def _stop(pool: ProcessPoolExecutor, *, graceful: bool) -> None:
@@ -199,36 +239,44 @@ class RayExecutor:
         self.workers = workers
         self.address = address
 
-    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
+    def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
+                      lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
         import ray
 
-        started = False
-        if not ray.is_initialized():
-            if self.address:
-                ray.init(address=self.address, include_dashboard=False)
-            else:
-                ray.init(num_cpus=self.workers, include_dashboard=False)
-                started = True
+        started = self._connect(ray)
         try:
             cpus = int(ray.cluster_resources().get("CPU", self.workers)) if self.address else self.workers
             task = ray.remote(num_cpus=1)(fn)
             queue = deque(items)
-            inflight: list = []
+            inflight: dict = {}
+            crashed = tuple(getattr(ray.exceptions, name) for name in ("WorkerCrashedError", "OutOfMemoryError")
+                            if hasattr(ray.exceptions, name))
+
+            def result(ref):
+                item = inflight.pop(ref)
+                try:
+                    return ray.get(ref)
+                except crashed as err:  # the task's process died (after Ray's retries)
+                    if lost is None:
+                        raise
+                    return lost(item, f"the trial's Ray worker process died ({type(err).__name__})")
+
             with _Interrupts() as interrupts:
                 try:
                     while queue or inflight:
                         if interrupts.requested:
                             raise KeyboardInterrupt
                         while queue and len(inflight) < IN_FLIGHT_PER_WORKER * max(cpus, 1):
-                            inflight.append(task.remote(queue.popleft()))
-                        ready, inflight = ray.wait(inflight, num_returns=1, timeout=POLL_S)
+                            item = queue.popleft()
+                            inflight[task.remote(item)] = item
+                        ready, _ = ray.wait(list(inflight), num_returns=1, timeout=POLL_S)
                         for ref in ready:
-                            yield ray.get(ref)
+                            yield result(ref)
                 except KeyboardInterrupt:
-                    ready, inflight = ray.wait(inflight, num_returns=len(inflight), timeout=0) if inflight \
+                    ready, _ = ray.wait(list(inflight), num_returns=len(inflight), timeout=0) if inflight \
                         else ([], [])
                     for ref in ready:
-                        yield ray.get(ref)
+                        yield result(ref)
                     raise
                 finally:
                     for ref in inflight:
@@ -236,6 +284,16 @@ class RayExecutor:
         finally:
             if started:
                 ray.shutdown()
+
+    def _connect(self, ray) -> bool:
+        """Join `address`, or start a local instance (True: this executor started it)."""
+        if ray.is_initialized():
+            return False
+        if self.address:
+            ray.init(address=self.address, include_dashboard=False)
+            return False
+        ray.init(num_cpus=self.workers, include_dashboard=False)
+        return True
 
 
 def make_executor(kind: str = "local", workers: int = 1, address: str | None = None) -> Executor:

@@ -26,6 +26,14 @@ from handover_sim.sensing.config import SensingConfig, sensing_from_table
 #: "independent" — each trial's seed includes its method (the paper protocol's plan).
 Pairing = Literal["common", "independent"]
 
+#: The default wall-clock limit of one trial (s).
+WALL_LIMIT_S = 600.0
+#: Plausible ranges of the trial settings (s): 10 ms to 10 min of simulated handover
+#: (the paper's cap is 45 s; a recording's buffers grow with the cap).
+TRIAL_RANGES = {"max_duration_s": (0.01, 600.0), "settle_after_release_s": (0.01, 60.0),
+                "wall_limit_s": (0.1, 86400.0)}
+
+
 @dataclass(frozen=True, kw_only=True)
 class TrialSettings:
     """How each trial runs (shared by all trials of an experiment)."""
@@ -37,12 +45,17 @@ class TrialSettings:
     #: Robot start-pose box (TCP, robot base frame). (The operational box is a robot
     #: setting: `[robot] workspace_half_extent_m`.)
     start_pose: StartPoseRange = field(default_factory=StartPoseRange)
+    #: Wall-clock limit of one trial (s): past it the trial ends as `sim_error` with the
+    #: reason (a stuck user policy cannot stall a batch). Not part of what a trial
+    #: simulates: at its default it is left out of the fingerprint and the experiment's
+    #: definition. A 45 s trial takes 3–30 s on a busy 2-core machine.
+    wall_limit_s: float = WALL_LIMIT_S
 
     def __post_init__(self) -> None:
-        for name in ("max_duration_s", "settle_after_release_s"):
+        for name, (low, high) in TRIAL_RANGES.items():
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"must be a positive number of seconds, got {value!r}", field=name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+                raise ConfigError(f"must be a number of seconds in [{low:g}, {high:g}], got {value!r}", field=name)
 
 
 #: TrialSpec fields that are settings, not columns (the row's `settings` JSON holds them).
@@ -125,6 +138,8 @@ class ExperimentConfig:
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data.pop("source")
+        if self.trial.wall_limit_s == WALL_LIMIT_S:  # the definitions of earlier runs had no such key
+            data["trial"].pop("wall_limit_s")
         return data
 
 

@@ -22,7 +22,7 @@ from handover_sim.experiment.store import RunFolder
 from handover_sim.objects.hold_check import check_user_objects
 from handover_sim.trial.fingerprint import describe_mismatch, job_fingerprints
 from handover_sim.trial.job import TrialJob
-from handover_sim.trial.run import run_trial_row
+from handover_sim.trial.run import error_row, run_trial_row
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +33,24 @@ def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
     """One trial in a worker: the job carries all its content (nothing is read here)."""
     job, recordings, record = item
     return run_trial_row(job, recordings_dir=None if recordings is None else Path(recordings), record=record)
+
+
+def _lost(item: tuple[TrialJob, str | None, RecordMode], reason: str) -> dict[str, Any]:
+    """The row of a trial whose worker process died (the executor tells which)."""
+    return error_row(item[0], reason)
+
+
+def error_summary(table: pd.DataFrame) -> str | None:
+    """'N of M trials ended in sim_error (e.g. ID: reason)', or None when none did: a
+    run with errors exits with code 1 (`protocol`, `sweep`)."""
+    if not len(table) or "outcome" not in table:
+        return None
+    errors = table[table["outcome"] == "sim_error"]
+    if not len(errors):
+        return None
+    first = errors.iloc[0]
+    return (f"{len(errors)} of {len(table)} trials ended in sim_error (e.g. {first['trial_id']}: {first['reason']}); "
+            "their rows say why")
 
 
 def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
@@ -115,7 +133,7 @@ def run_protocol(
     bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="trial", desc=config.name,
                disable=not progress, dynamic_ncols=True)
     try:
-        for row in executor.map_unordered(_run_one, [(job, recordings, record) for job in todo]):
+        for row in executor.map_unordered(_run_one, [(job, recordings, record) for job in todo], lost=_lost):
             folder.append([row])
             bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
             bar.update()
@@ -156,4 +174,4 @@ def bench(args: Any) -> int:
     return 0
 
 
-__all__ = ["planned_fingerprints", "refuse_mixed_content", "run_protocol"]
+__all__ = ["error_summary", "planned_fingerprints", "refuse_mixed_content", "run_protocol"]

@@ -23,6 +23,7 @@ from typing import Any, Mapping
 from handover_sim.errors import ConfigError
 from handover_sim.paths import policy_file
 from handover_sim.policy import registry
+from handover_sim.policy.guard import PolicyError, instantiate
 from handover_sim.policy.interface import Policy
 from handover_sim.config import build_config, read_toml
 
@@ -34,7 +35,10 @@ def load_policy(name_or_path: str | Path, overrides: Mapping[str, Any] | None = 
     """A ready policy instance (see module docstring for what may be given)."""
     policy_class, config = load_policy_config(name_or_path, overrides, override_file=override_file,
                                               override_prefix=override_prefix)
-    return policy_class(config)
+    try:
+        return instantiate(policy_class, config)
+    except PolicyError as err:  # a user's class that cannot even be built
+        raise ConfigError(str(err)) from None
 
 
 def policy_source(name_or_path: str | Path) -> str:
@@ -80,9 +84,12 @@ def resolve_method(method: str, *, file: str | Path | None = None) -> type[Polic
         except ConfigError as err:
             raise ConfigError(str(err), file=file, field="method" if file else None) from None
     module_name, _, class_name = method.partition(":")
+    if not module_name.strip() or not class_name.strip():
+        raise ConfigError(f"{method!r} is not a policy: give a registered name ({', '.join(registry.names())}), "
+                          "a policy TOML file or module:Class", file=file, field="method" if file else None)
     try:
         cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError) as err:
+    except Exception as err:  # a user's module may raise anything on import
         raise ConfigError(f"cannot import policy class {method!r}: {err}", file=file, field="method" if file else None) from None
     if not (isinstance(cls, type) and issubclass(cls, Policy)):
         raise ConfigError(f"{method!r} is not a handover_sim Policy subclass", file=file, field="method" if file else None)

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from handover_sim.experiment.protocol import TrialSettings
+from handover_sim.experiment.protocol import WALL_LIMIT_S, TrialSettings
 from handover_sim.policy.loading import policy_source
 from handover_sim.robot.settings import RobotSettings
 from handover_sim.sensing.config import SensingConfig
@@ -72,6 +72,15 @@ def _version() -> str:
         return "not installed"
 
 
+def _trial_content(settings: TrialSettings) -> dict[str, Any]:
+    """The trial settings as hashed: the wall-clock limit only when it is not the default
+    (it was added later; runs before it stay resumable)."""
+    content = canonical(settings)
+    if settings.wall_limit_s == WALL_LIMIT_S:
+        content.pop("wall_limit_s")
+    return content
+
+
 def job_fingerprints(job: TrialJob) -> tuple[str, dict[str, str]]:
     """(the job's fingerprint, the fingerprint of each component)."""
     spec = job.spec
@@ -80,7 +89,7 @@ def job_fingerprints(job: TrialJob) -> tuple[str, dict[str, str]]:
         "participant": _digest(job.participant),
         "behaviours": _digest(job.behaviours),
         "policy": _digest({"class": job.policy_class, "config": job.policy_config}),
-        "trial": _digest(spec.settings),
+        "trial": _digest(_trial_content(spec.settings)),
         "robot": _digest(spec.robot),
         "sensing": _digest(spec.sensing),
         "version": _digest(_version()),

@@ -18,6 +18,7 @@ from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.human.behaviours import BehaviourLibrary
 from handover_sim.human.population import ParticipantProfile
 from handover_sim.objects.catalog import ObjectSpec
+from handover_sim.policy.guard import make_guarded
 from handover_sim.policy.interface import Policy
 from handover_sim.robot.settings import RobotSettings
 from handover_sim.sensing.config import SensingConfig
@@ -87,5 +88,6 @@ class TrialJob:
         return self.spec.behaviour
 
     def make_policy(self) -> Policy:
-        """A fresh policy instance for this trial."""
-        return self.policy_class(self.policy_config)
+        """A fresh policy instance for this trial (a user's class behind the checks of
+        `handover_sim.policy.guard`)."""
+        return make_guarded(self.policy_class, self.policy_config)

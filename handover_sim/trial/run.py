@@ -1,13 +1,25 @@
-"""Running one trial job: the result, or the results-table row (never raising)."""
+"""Running one trial job: the result, or the results-table row (never raising).
+
+A trial runs under its wall-clock limit (`[trial] wall_limit_s`): a SIGALRM timer in the
+thread that runs it (the main thread of a worker process, or of a serial run) raises
+`TrialTimeout` into whatever the trial is doing, e.g. a user policy's `step` that
+sleeps. Where no such timer can be set (not the main thread, no `setitimer`) the trial
+runs without the limit. A trial that ends in any exception (a user policy's
+`sys.exit` included) becomes its row's `sim_error` with the reason.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import logging
+import signal
+import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
+from handover_sim.errors import HandoverSimError, TrialTimeout
 from handover_sim.experiment.store import package_versions
 from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
@@ -16,7 +28,7 @@ from handover_sim.trial.loop import Trial
 from handover_sim.trial.result import TrialResult
 from handover_sim.viz.recorder import TrialRecorder
 
-__all__ = ["run_trial", "run_trial_row"]
+__all__ = ["error_row", "run_trial", "run_trial_row", "wall_limit"]
 
 log = logging.getLogger(__name__)
 
@@ -28,21 +40,60 @@ def _versions_json() -> str:
     return json.dumps(package_versions(), sort_keys=True)
 
 
+@contextlib.contextmanager
+def wall_limit(seconds: float, what: str) -> Iterator[None]:
+    """Raise `TrialTimeout` in this thread once `seconds` of wall-clock time have passed
+    (a no-op outside the main thread or without `signal.setitimer`)."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def expire(signum, frame) -> None:
+        raise TrialTimeout(f"{what} ran past its wall-clock limit ([trial] wall_limit_s = {seconds:g} s)")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult:
-    """Build and run one trial."""
-    return Trial(job).run(recorder)
+    """Build and run one trial (under its wall-clock limit; raises what the trial raised)."""
+    with wall_limit(job.settings.wall_limit_s, f"trial {job.trial_id}"):
+        return Trial(job).run(recorder)
+
+
+def _reason(err: BaseException) -> str:
+    if isinstance(err, (HandoverSimError, TrialTimeout)):
+        return str(err)
+    if isinstance(err, SystemExit):
+        return f"the trial's code tried to end its process (SystemExit: {err.code})"
+    return f"{type(err).__name__}: {err}"
 
 
 def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none") -> dict[str, Any]:
-    """Run one trial and return its results-table row; never raises for one bad trial."""
+    """Run one trial and return its results-table row; never raises for one bad trial
+    (only for an interruption, KeyboardInterrupt)."""
     recorder = None
     if recordings_dir is not None and record != "none":
         recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
     try:
         result = run_trial(job, recorder=recorder)
-    except Exception as err:  # one broken trial must not end a batch; the row says why
-        log.exception("trial %s failed", job.trial_id)
-        result = TrialResult(outcome="sim_error", reason=f"{type(err).__name__}: {err}")
+    except (Exception, SystemExit, TrialTimeout) as err:  # one broken trial must not end a batch
+        log.error("trial %s failed: %s", job.trial_id, _reason(err), exc_info=not isinstance(err, TrialTimeout))
+        result = TrialResult(outcome="sim_error", reason=_reason(err))
+    return _row(job, result)
+
+
+def error_row(job: TrialJob, reason: str) -> dict[str, Any]:
+    """The row of a trial that gave no result (e.g. its process died): `sim_error`, `reason`."""
+    return _row(job, TrialResult(outcome="sim_error", reason=reason))
+
+
+def _row(job: TrialJob, result: TrialResult) -> dict[str, Any]:
     row = job.spec.to_row() | result.to_row()
     row |= {"weight_class": job.object.weight_class, "object_mass_kg": job.object.mass_kg,
             "versions": _versions_json()}

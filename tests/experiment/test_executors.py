@@ -84,3 +84,19 @@ def test_ray_executor_functions_and_real_trials_match_serial(tmp_path):
         ray.shutdown()
     assert len(serial) == 2
     pd.testing.assert_frame_equal(_comparable(on_ray), _comparable(serial))
+
+
+def _die_on_three(x: int) -> int:
+    if x == 3:
+        os._exit(7)
+    return x
+
+
+def test_a_dying_worker_costs_only_its_item():
+    """os._exit in one job broke the whole pool (BrokenProcessPool, no results); now the
+    jobs in flight are rerun alone and only the one whose process dies again is lost."""
+    out = list(ProcessExecutor(2).map_unordered(_die_on_three, range(6), lost=lambda x, why: (x, why)))
+    assert sorted(r for r in out if isinstance(r, int)) == [0, 1, 2, 4, 5]
+    assert [r for r in out if isinstance(r, tuple)] == [(3, "the trial's worker process died (exit code 7)")]
+    with pytest.raises(RuntimeError, match="exit code 7"):
+        list(ProcessExecutor(2).map_unordered(_die_on_three, range(6)))

@@ -94,3 +94,33 @@ def test_resume_refuses_a_different_experiment(tiny, tmp_path):
     other.write_text(textwrap.dedent(TINY).replace("master_seed = 11", "master_seed = 12"))
     with pytest.raises(ConfigError, match="differs"):
         run_protocol(other, out, workers=1, resume=True, record="none", progress=False)
+
+
+DYING = TINY.replace('methods = ["active_sensing", "force_thr", "weight_thr"]',
+                     'methods = ["force_thr", "tests.policy.misbehaving:{name}"]').replace("4.0", "1.0")
+
+
+@pytest.mark.parametrize("name, workers, reason", [
+    ("ExitsOnHeavy", 1, "SystemExit: 3"), ("ExitsOnHeavy", 2, "SystemExit: 3"),
+    ("HardExitsOnHeavy", 2, "exit code 3"),
+], ids=["sys.exit-1-worker", "sys.exit-2-workers", "os._exit-2-workers"])
+def test_a_policy_that_ends_its_process_gives_that_trials_error_row(tmp_path, capsys, name, workers, reason):
+    """The dying trial becomes its error row with the reason, every other trial runs, and
+    the exit code says errors happened (exit 3 with no row, or a BrokenProcessPool
+    traceback, before)."""
+    from handover_sim.cli import main
+
+    experiment = tmp_path / "dying.toml"
+    experiment.write_text(textwrap.dedent(DYING.format(name=name)))
+    out = tmp_path / "out"
+    code = main(["protocol", str(experiment), "--out", str(out), "--workers", str(workers), "--record", "none",
+                 "--no-report"])
+    table = RunFolder(out).load()
+    assert code == 1
+    assert len(table) == 4 and table["trial_id"].is_unique
+    bad = table[table["outcome"] == "sim_error"]
+    assert list(bad["object"]) == ["drink_can"] and list(bad["method"]) == [f"tests.policy.misbehaving:{name}"]
+    assert reason in bad["reason"].iloc[0]
+    assert set(table.loc[table["outcome"] != "sim_error", "outcome"]) <= {"success", "premature_release",
+                                                                           "no_release"}
+    assert "1 of 4 trials ended in sim_error" in capsys.readouterr().err

@@ -265,7 +265,7 @@ class _Interrupting:
     def __init__(self, n):
         self.n = n
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn, items, **kwargs):
         for i, result in enumerate(SerialExecutor().map_unordered(fn, items)):
             if i == self.n:
                 raise KeyboardInterrupt
