@@ -36,13 +36,16 @@ class RobotSettings:
     workspace_half_extent_m: tuple[float, float, float] = WORKSPACE_HALF_EXTENT_M
 
     def __post_init__(self) -> None:
+        def number(value) -> bool:
+            return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
         latency = self.gripper_latency_s
-        check(isinstance(latency, (int, float)) and not isinstance(latency, bool) and math.isfinite(latency)
-              and latency >= 0, "gripper_latency_s", f"must be a number of seconds ≥ 0, got {latency!r}")
+        check(number(latency) and 0 <= latency <= 5, "gripper_latency_s",
+              f"must be in [0, 5] s (a Franka Hand takes 0.5–1 s), got {latency!r}")
         reach = self.wrist_reach_m
-        check(isinstance(reach, (int, float)) and not isinstance(reach, bool) and math.isfinite(reach) and reach > 0,
-              "wrist_reach_m", f"must be a positive distance (m), got {reach!r}")
+        check(number(reach) and 0.3 <= reach <= 0.855, "wrist_reach_m",
+              f"must be in [0.3, 0.855] m (the FR3 reaches 0.855 m), got {reach!r}")
         half = tuple(self.workspace_half_extent_m)
         object.__setattr__(self, "workspace_half_extent_m", half)
-        check(len(half) == 3 and all(isinstance(h, (int, float)) and math.isfinite(h) and h > 0 for h in half),
-              "workspace_half_extent_m", f"needs 3 positive half extents [x, y, z] (m), got {list(half)!r}")
+        check(len(half) == 3 and all(number(h) and 0.01 <= h <= 0.5 for h in half), "workspace_half_extent_m",
+              f"needs 3 half extents [x, y, z], each in [0.01, 0.5] m (the FR3 reaches 0.855 m), got {list(half)!r}")

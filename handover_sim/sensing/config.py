@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 from handover_sim.config import build_config, check
 
@@ -23,8 +23,9 @@ def _finite(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _check_fields(config: Any, *, positive: frozenset[str] = frozenset(), signed: frozenset[str] = frozenset()) -> None:
-    """Every number (or 3-vector of numbers) finite; ≥ 0 unless `signed`; > 0 if `positive`."""
+def _check_fields(config: Any, ranges: Mapping[str, tuple[float, float, str]]) -> None:
+    """Every number (or 3-vector of numbers) finite and within its plausible range
+    `ranges[name]` = (low, high, unit), each vector component alike."""
     for f in fields(config):
         value = getattr(config, f.name)
         if is_dataclass(value):
@@ -35,12 +36,11 @@ def _check_fields(config: Any, *, positive: frozenset[str] = frozenset(), signed
         values = value if isinstance(value, tuple) else (value,)
         if isinstance(value, tuple):
             check(len(value) == 3, f.name, f"expected 3 values [x, y, z], got {list(value)!r}")
+        low, high, unit = ranges[f.name]
         for v in values:
             check(_finite(v), f.name, f"must be a finite number, got {value!r}")
-            if f.name in positive:
-                check(v > 0, f.name, f"must be > 0, got {value!r}")
-            elif f.name not in signed:
-                check(v >= 0, f.name, f"must be ≥ 0, got {value!r}")
+            check(low <= v <= high, f.name, f"must be in [{low:g}, {high:g}] {unit}"
+                  + (" on each axis" if isinstance(value, tuple) else "") + f", got {value!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,8 +73,20 @@ class FTConfig:
     #: range, 32–130 N, is far above a handover's forces).
     saturation_n: float = 0.0
 
+    #: Plausible ranges (low, high, unit): an ATI Gamma reads ±32–130 N with 1/160 N
+    #: resolution; a 1 kHz sensor's packets arrive within milliseconds.
+    RANGES: ClassVar[dict[str, tuple[float, float, str]]] = {
+        "noise_force_n": (0.0, 5.0, "N"), "noise_torque_nm": (0.0, 0.5, "N·m"), "bias_n": (-50.0, 50.0, "N"),
+        "drift_n_per_s": (-5.0, 5.0, "N/s"), "dropout_rate_hz": (0.0, 100.0, "1/s"), "dropout_s": (0.0, 10.0, "s"),
+        "latency_s": (0.0, 1.0, "s"), "saturation_n": (0.0, 2000.0, "N")}
+    #: The smallest saturation (N) other than 0 (off): the sensor carries the hand.
+    MIN_SATURATION_N: ClassVar[float] = 5.0
+
     def __post_init__(self) -> None:
-        _check_fields(self, signed=frozenset({"bias_n", "drift_n_per_s"}))
+        _check_fields(self, self.RANGES)
+        check(self.saturation_n == 0 or self.saturation_n >= self.MIN_SATURATION_N, "saturation_n",
+              f"must be 0 (no saturation) or in [{self.MIN_SATURATION_N:g}, 2000] N (the sensor carries the hand; "
+              f"an ATI Gamma saturates at 32–130 N), got {self.saturation_n!r}")
         check(self.dropout_rate_hz == 0 or self.dropout_s > 0, "dropout_s",
               f"must be > 0 s when dropout_rate_hz > 0 (got dropout_s = {self.dropout_s!r}, "
               f"dropout_rate_hz = {self.dropout_rate_hz!r})")
@@ -87,8 +99,10 @@ class ObserverConfig:
     #: Observer gain K (1/s); DESIGN start 50 1/s (time constant 20 ms).
     gain_per_s: float = 50.0
 
+    RANGES: ClassVar[dict[str, tuple[float, float, str]]] = {"gain_per_s": (1.0, 1000.0, "1/s")}
+
     def __post_init__(self) -> None:
-        _check_fields(self, positive=frozenset({"gain_per_s"}))
+        _check_fields(self, self.RANGES)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -105,9 +119,12 @@ class CameraConfig:
     #: that arrived); 0: none (default), 1: only the view before the trial.
     dropout_prob: float = 0.0
 
+    RANGES: ClassVar[dict[str, tuple[float, float, str]]] = {
+        "noise_m": (0.0, 0.5, "m"), "latency_s": (0.0, 2.0, "s"), "rate_hz": (0.5, 1000.0, "Hz"),
+        "dropout_prob": (0.0, 1.0, "(a probability)")}
+
     def __post_init__(self) -> None:
-        _check_fields(self, positive=frozenset({"rate_hz"}))
-        check(self.dropout_prob <= 1, "dropout_prob", f"must be a probability in [0, 1], got {self.dropout_prob!r}")
+        _check_fields(self, self.RANGES)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,7 +141,7 @@ class SensingConfig:
     def __post_init__(self) -> None:
         for name, cls in (("ft", FTConfig), ("observer", ObserverConfig), ("camera", CameraConfig)):
             check(isinstance(getattr(self, name), cls), name, f"expected a {cls.__name__}, got {getattr(self, name)!r}")
-        _check_fields(self, positive=frozenset({"load_window_s"}))
+        _check_fields(self, {"load_window_s": (0.001, 5.0, "s")})
 
     def noise_free(self) -> "SensingConfig":
         """The same sensing without F/T or camera noise (for checks); faults (bias,

@@ -52,6 +52,8 @@ def test_defaults_report_no_settings_and_the_default_latency(capsys):
     ("population=pilot", "--set population"),
     ("trial.workspace_half_extent_m=[0.1,0.1,0.1]", "robot.workspace_half_extent_m"),
     ("robot", "KEY=VALUE"),
+    ("sensing.ft.latency_s=1e7", "must be in [0, 1] s"),  # a 447 GiB allocation error before
+    ("sensing.load_window_s=1e9", "must be in [0.001, 5] s"),  # a hang before
 ])
 def test_bad_set_exits_2_naming_the_key_before_any_trial(item, words, capsys, monkeypatch):
     from handover_sim.trial import run
@@ -60,3 +62,8 @@ def test_bad_set_exits_2_naming_the_key_before_any_trial(item, words, capsys, mo
     code, _, err = _run(MUST_SHOW + ["--set", item], capsys)
     assert code == 2
     assert words in err
+
+
+def test_an_implausible_max_duration_exits_2_with_its_range(capsys):
+    code, _, err = _run(MUST_SHOW + ["--max-duration", "1e-9"], capsys)
+    assert code == 2 and "trial.max_duration_s': must be a number of seconds in [0.01, 600], got 1e-09" in err

@@ -80,9 +80,9 @@ def test_set_overrides_apply_before_validation_and_errors_name_the_key(tmp_path)
     ({"policy": {"force_thr": {"release_force_n": "x"}}}, "policy.force_thr.release_force_n", "finite number"),
     ({"policy": {"force_thr": {"nonsense": 1}}}, "policy.force_thr.nonsense", "allowed"),
     ({"policy": {"force_thr": {"method": "weight_thr"}}}, "policy.force_thr.method", "cannot be overridden"),
-    ({"robot": {"gripper_latency_s": -0.1}}, "robot.gripper_latency_s", "≥ 0"),
+    ({"robot": {"gripper_latency_s": -0.1}}, "robot.gripper_latency_s", "in [0, 5] s"),
     ({"robot": {"workspace_half_extent_m": [0.1, 0.1]}}, "robot.workspace_half_extent_m", "3 values"),
-    ({"sensing": {"ft": {"saturation_n": -1}}}, "sensing.ft.saturation_n", "≥ 0"),
+    ({"sensing": {"ft": {"saturation_n": -1}}}, "sensing.ft.saturation_n", "in [0, 2000] N"),
 ])
 def test_bad_settings_name_the_experiment_file_and_field(tmp_path, extra, field, words):
     with pytest.raises(ConfigError) as err:
@@ -126,3 +126,40 @@ def test_an_operational_box_under_trial_still_works_as_a_robot_setting(tmp_path)
     both.write_text(base + "workspace_half_extent_m = [0.1, 0.2, 0.1]\n[robot]\nworkspace_half_extent_m = [0.1, 0.1, 0.1]\n")
     with pytest.raises(ConfigError, match="given twice"):
         load_experiment(both)
+
+
+#: `--set` magnitudes no robot or sensor has (issue 26): each refused with its range.
+IMPLAUSIBLE = [
+    ("robot.gripper_latency_s", 1e300, "[0, 5] s"), ("robot.wrist_reach_m", 1e6, "[0.3, 0.855] m"),
+    ("robot.wrist_reach_m", 1e-6, "[0.3, 0.855] m"), ("robot.workspace_half_extent_m", [1e6, 1e6, 1e6], "[0.01, 0.5] m"),
+    ("sensing.observer.gain_per_s", 1e9, "[1, 1000] 1/s"), ("sensing.ft.dropout_rate_hz", 1e9, "[0, 100] 1/s"),
+    ("sensing.ft.dropout_s", 1e9, "[0, 10] s"), ("sensing.ft.latency_s", 100, "[0, 1] s"),
+    ("sensing.ft.latency_s", 1e7, "[0, 1] s"), ("sensing.ft.saturation_n", 1e-9, "0 (no saturation) or in [5, 2000] N"),
+    ("sensing.ft.noise_force_n", [1e9, 0, 0], "[0, 5] N on each axis"),
+    ("sensing.ft.bias_n", [1e308, 0, 0], "[-50, 50] N on each axis"), ("sensing.camera.rate_hz", 1e9, "[0.5, 1000] Hz"),
+    ("sensing.camera.latency_s", 1e7, "[0, 2] s"), ("sensing.load_window_s", 1e9, "[0.001, 5] s"),
+    ("sensing.load_window_s", 1e4, "[0.001, 5] s"), ("trial.max_duration_s", 1e-9, "[0.01, 600]"),
+    ("trial.wall_limit_s", 0.0, "[0.1, 86400]"),
+]
+
+
+@pytest.mark.parametrize("key, value, allowed", IMPLAUSIBLE, ids=[f"{k}={v}" for k, v, _ in IMPLAUSIBLE])
+def test_implausible_settings_are_refused_with_their_range(key, value, allowed):
+    with pytest.raises(ConfigError) as err:
+        load_experiment("smoke", {key: value})
+    assert err.value.field == f"--set {key}" and allowed in err.value.message and ", got " in err.value.message
+
+
+def test_every_value_the_shipped_experiments_and_sweeps_use_is_in_range():
+    from handover_sim import paths
+    from handover_sim.experiment.sweep import load_sweep
+
+    for file in sorted(paths.EXPERIMENTS.glob("*.toml")):
+        if "axis" not in file.read_text():
+            load_experiment(file)
+            continue
+        sweep = load_sweep(file)
+        for axis in sweep.axes:
+            if axis.key.split(".")[0] in ("robot", "sensing", "trial"):
+                for value in axis.values:
+                    load_experiment(sweep.experiment, {**sweep.overrides, axis.key: value})
