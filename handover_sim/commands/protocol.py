@@ -36,7 +36,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "Ray instance with --workers CPUs, or on the cluster at --address "
                              "(pip install -e '.[cluster]')")
     parser.add_argument("--address", default=None, metavar="ADDR",
-                        help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
+                        help="with --executor ray: join this Ray cluster: HOST:PORT of its head (e.g. 10.0.0.5:6379) "
+                             "or auto; ray://HOST:10001 needs pip install 'ray[client]'")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="set",
                         help="override one value of the experiment file before it is validated (repeatable; "
                              "VALUE is TOML), e.g. --set robot.gripper_latency_s=0.3, "

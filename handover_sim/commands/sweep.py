@@ -6,6 +6,8 @@ import argparse
 import os
 import sys
 
+from handover_sim.config import cli_int
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
@@ -19,15 +21,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("sweep", help="sweep file (TOML), e.g. experiments/demo_sweep.toml")
     parser.add_argument("--out", required=True, help="sweep folder (created; must not hold results unless --resume)")
-    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1),
+    parser.add_argument("--workers", type=cli_int(1), default=min(2, os.cpu_count() or 1),
                         help="parallel trial processes (default: 2 or the CPU count if lower)")
     parser.add_argument("--executor", choices=("local", "ray"), default="local",
                         help="local process pool (default) or Ray")
-    parser.add_argument("--address", default=None, help="Ray cluster to join (with --executor ray; default: start "
-                                                        "a local Ray instance)")
+    parser.add_argument("--address", default=None, help="Ray cluster to join with --executor ray: HOST:PORT of its "
+                                                        "head or auto (default: start a local Ray instance)")
     parser.add_argument("--resume", action="store_true", help="continue a sweep folder, skipping finished trials")
     parser.add_argument("--record", choices=("failed", "all", "none"), default="none",
                         help="write rerun recordings of failed trials, all trials, or none (default: none)")
+    parser.add_argument("--max-points", type=cli_int(1), default=None, metavar="N",
+                        help="run a sweep of more than 1,000 points (refused by default: points are prepared at "
+                             "about 64 a second before the first trial)")
     parser.add_argument("--no-report", action="store_true", help="do not print the sweep report at the end")
     parser.set_defaults(func=_run)
 
@@ -37,8 +42,10 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.runner import error_summary
     from handover_sim.experiment.sweep_run import run_sweep
 
+    from handover_sim.experiment.sweep_run import MAX_POINTS
+
     table = run_sweep(args.sweep, args.out, workers=args.workers, executor=args.executor, address=args.address,
-                      resume=args.resume, record=args.record)
+                      resume=args.resume, record=args.record, max_points=args.max_points or MAX_POINTS)
     if not len(table):
         print(f"no trials run into {args.out}")
         return 0

@@ -19,7 +19,9 @@ from __future__ import annotations
 import ctypes
 import multiprocessing
 import os
+import re
 import signal
+import socket
 import sys
 import threading
 import time
@@ -146,9 +148,10 @@ class ProcessExecutor:
     def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
                       lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
         queue = deque(items)
+        workers = min(self.workers, len(queue))  # no more processes than jobs
         with _Interrupts() as interrupts:
             while queue:
-                suspects = yield from self._run_pool(fn, queue, self.workers, interrupts)
+                suspects = yield from self._run_pool(fn, queue, workers, interrupts)
                 for item in suspects:  # the pool broke: find the job that broke it
                     alone = deque([item])
                     if (yield from self._run_pool(fn, alone, 1, interrupts)):
@@ -238,6 +241,8 @@ class RayExecutor:
             raise ConfigError("--executor ray needs Ray: pip install -e '.[cluster]'", field="executor") from None
         self.workers = workers
         self.address = address
+        if address is not None:
+            check_ray_address(address)
 
     def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
                       lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
@@ -290,10 +295,47 @@ class RayExecutor:
         if ray.is_initialized():
             return False
         if self.address:
-            ray.init(address=self.address, include_dashboard=False)
+            try:
+                ray.init(address=self.address, include_dashboard=False)
+            except Exception as err:  # e.g. ConnectionError, or a cluster of another Ray version
+                raise ConfigError(f"cannot join the Ray cluster at {self.address!r}: {type(err).__name__}: {err}",
+                                  field="--address") from None
             return False
-        ray.init(num_cpus=self.workers, include_dashboard=False)
+        # "local": always a new instance of our own, also where a Ray that ended without
+        # `ray stop` left its address file behind (joining that fails).
+        ray.init(address="local", num_cpus=self.workers, include_dashboard=False)
         return True
+
+
+#: A host name or IP address in `--address HOST:PORT`.
+_HOST = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9]([A-Za-z0-9.-]*[A-Za-z0-9])?)$")
+#: How long to wait for the cluster's head to answer (s).
+CONNECT_TIMEOUT_S = 5.0
+
+
+def check_ray_address(address: str) -> None:
+    """Refuse an `--address` that cannot be a Ray cluster, before anything runs: not
+    `auto` or HOST:PORT, a `ray://` address without the Ray Client, or a head nothing
+    answers at (Ray itself retries such an address for minutes)."""
+    if address == "auto":
+        return
+    usage = "give HOST:PORT of the cluster's head (e.g. 10.0.0.5:6379), or auto"
+    text = address
+    if address.startswith("ray://"):
+        import importlib.util
+
+        if importlib.util.find_spec("grpc") is None:
+            raise ConfigError(f"{address!r} is a Ray Client address, which needs pip install 'ray[client]'; or "
+                              f"{usage}", field="--address")
+        text = address[len("ray://"):]
+    host, sep, port = text.rpartition(":")
+    if not sep or not _HOST.match(host) or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"{address!r} is not a Ray address; {usage}", field="--address")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as err:
+        raise ConfigError(f"nothing answers at {address!r} ({err.strerror or err}); is the cluster's head running "
+                          "(ray start --head)?", field="--address") from None
 
 
 def make_executor(kind: str = "local", workers: int = 1, address: str | None = None) -> Executor:

@@ -7,6 +7,7 @@ in this process, a local process pool, or Ray.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -51,6 +52,15 @@ def error_summary(table: pd.DataFrame) -> str | None:
     first = errors.iloc[0]
     return (f"{len(errors)} of {len(table)} trials ended in sim_error (e.g. {first['trial_id']}: {first['reason']}); "
             "their rows say why")
+
+
+def note_workers(workers: int, trials: int) -> None:
+    """Say when --workers is more than the work (the pool is clamped to it) or the CPUs."""
+    cpus = os.cpu_count() or 1
+    if workers > 1 and trials and workers > trials:
+        log.warning("--workers %d: %d trial(s) to run, so %d worker process(es)", workers, trials, trials)
+    if min(workers, trials) > cpus:
+        log.warning("--workers %d on %d CPU(s): the trials share the CPUs, nothing runs faster", workers, cpus)
 
 
 def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:
@@ -130,6 +140,7 @@ def run_protocol(
         jobs = jobs[:limit]
     todo = [job for job in jobs if job.trial_id not in done]
     recordings = None if record == "none" else str(folder.recordings)
+    note_workers(workers, len(todo))
     bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="trial", desc=config.name,
                disable=not progress, dynamic_ncols=True)
     try:

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -117,16 +118,31 @@ class PreparedPoint:
 # ------------------------------------------------------------------------- parsing
 
 
-def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """`{"trial": {"max_duration_s": 1}}` → `{"trial.max_duration_s": 1}` (quoted dotted keys too)."""
+def _flatten(table: Mapping[str, Any], prefix: str = "", *, file: Path | None = None) -> dict[str, Any]:
+    """`{"trial": {"max_duration_s": 1}}` → `{"trial.max_duration_s": 1}` (quoted dotted keys
+    too); a key given both ways (`"trial.max_duration_s"` and `[set.trial]`) is an error."""
     out: dict[str, Any] = {}
     for key, value in table.items():
         full = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            out |= _flatten(value, full)
-        else:
-            out[full] = value
+        flat = _flatten(value, full, file=file) if isinstance(value, dict) else {full: value}
+        for k, v in flat.items():
+            if k in out:
+                raise ConfigError(f"gives {k!r} twice (as a quoted dotted key and in a sub-table: "
+                                  f"{json.dumps(out[k])} and {json.dumps(v)}); give it once", file=file,
+                                  field=f"set.{k}")
+            out[k] = v
     return out
+
+
+def _same_value(value: Any) -> str:
+    """A value as the experiment sees it: 1 and 1.0 are one number (TOML floats and ints
+    build the same float setting)."""
+    def normal(v: Any) -> Any:
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return float(v)
+        return [normal(x) for x in v] if isinstance(v, list) else v
+
+    return json.dumps(normal(value), sort_keys=True)
 
 
 def _kind_of(value: Any) -> str:
@@ -151,10 +167,11 @@ def _parse_axis(i: int, table: Any, *, file: Path) -> Axis:
     values = table.get("values")
     if not isinstance(values, list) or not values:
         raise ConfigError("expected a non-empty list of values", file=file, entry=key, field=f"{where}.values")
-    texts = [json.dumps(v, sort_keys=True) for v in values]
-    dup = next((v for v, t in zip(values, texts) if texts.count(t) > 1), None)
+    texts = [_same_value(v) for v in values]
+    dup = next(((v, texts.index(t)) for i, (v, t) in enumerate(zip(values, texts)) if texts.index(t) != i), None)
     if dup is not None:
-        raise ConfigError(f"lists the value {dup!r} twice", file=file, entry=key, field=f"{where}.values")
+        raise ConfigError(f"lists the value {dup[0]!r} twice (the same as {values[dup[1]]!r})", file=file, entry=key,
+                          field=f"{where}.values")
     kinds = {_kind_of(v) for v in values}
     if len(kinds) > 1 or kinds & {"dict"}:
         raise ConfigError(f"values must all be numbers, all strings, all booleans or all lists, got {values!r}",
@@ -223,7 +240,7 @@ def load_sweep(path: str | Path) -> SweepConfig:
     overrides = data.get("set", {})
     if not isinstance(overrides, dict):
         raise ConfigError("expected a table of --set keys", file=file, field="set")
-    overrides = _flatten(overrides)
+    overrides = _flatten(overrides, file=file)
     for key in overrides:
         if key in keys:
             raise ConfigError(f"{key!r} is both an axis and set for every point", file=file, field=f"set.{key}")
@@ -254,6 +271,17 @@ def load_sweep(path: str | Path) -> SweepConfig:
                   else paths.SCENARIOS / "population.toml")
     return SweepConfig(name=data["name"], source=file, experiment=experiment_file, combine=combine, axes=axes,
                        population_model=model_file, cohort_seed=seed, limit=limit, overrides=overrides)
+
+
+def point_count(sweep: SweepConfig) -> int:
+    """How many points `expand` gives, without making them."""
+    sizes = [len(a.values) for a in sweep.axes]
+    if sweep.combine == "zip":
+        return sizes[0]
+    if sweep.combine == "grid":
+        return math.prod(sizes)
+    crossed = math.prod(len(a.values) for a in sweep.axes if a.cross)
+    return max(sum(len(a.values) for a in sweep.axes if not a.cross), 1) * crossed
 
 
 def expand(sweep: SweepConfig) -> list[Point]:
@@ -351,4 +379,4 @@ def read_sweep_metadata(directory: str | Path) -> dict[str, Any]:
 
 
 __all__ = ["Axis", "Point", "PreparedPoint", "SweepConfig", "axis_column", "expand", "experiment_from_table",
-           "is_sweep_folder", "load_sweep", "prepare_points", "read_sweep_metadata"]
+           "is_sweep_folder", "load_sweep", "point_count", "prepare_points", "read_sweep_metadata"]

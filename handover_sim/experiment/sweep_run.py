@@ -9,6 +9,7 @@ trial; a resume with a different sweep is refused.
 from __future__ import annotations
 
 import json
+import logging
 import sys
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -16,11 +17,17 @@ from typing import Any, Callable, Mapping
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.executors import make_executor
 from handover_sim.experiment.plan import ContentResolver
-from handover_sim.experiment.runner import _lost, _run_one, refuse_mixed_content
+from handover_sim.experiment.runner import _lost, _run_one, note_workers, refuse_mixed_content
 from handover_sim.experiment.store import RunFolder, write_json
 from handover_sim.trial.job import TrialJob
 from handover_sim.experiment.sweep import (SWEEP_FILE, PreparedPoint, SweepConfig, axis_column, load_sweep,
-                                           prepare_points)
+                                           point_count, prepare_points)
+
+log = logging.getLogger(__name__)
+
+#: Above this many points a sweep is refused unless `max_points` (`--max-points`)
+#: allows it: points are prepared at about 64 a second before the first trial.
+MAX_POINTS = 1000
 
 
 def _cell(value: Any) -> Any:
@@ -38,6 +45,17 @@ def _run_rows(jobs: list[tuple[TrialJob, str | None, str]], folder: RunFolder, e
         on_row(row)
 
 
+def _remove_stale_point_files(directory: Path, prepared: list[PreparedPoint]) -> None:
+    """Point and cohort files of an earlier plan in a reused folder would read as this
+    sweep's: only this plan's are kept."""
+    keep = {p.experiment_file.resolve() for p in prepared} | {p.cohort_file.resolve() for p in prepared
+                                                               if p.cohort_file is not None}
+    for sub in ("points", "cohorts"):
+        for path in sorted((directory / sub).glob("*.toml")) if (directory / sub).is_dir() else ():
+            if path.resolve() not in keep:
+                path.unlink()
+
+
 def sweep_metadata(sweep: SweepConfig, prepared: list[PreparedPoint]) -> dict[str, Any]:
     return sweep.to_dict() | {
         "points": [{"id": p.point.id, "axes": dict(p.point.axes), "experiment_file": str(p.experiment_file),
@@ -47,12 +65,19 @@ def sweep_metadata(sweep: SweepConfig, prepared: list[PreparedPoint]) -> dict[st
 
 def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, executor: Any = "local",
               address: str | None = None, resume: bool = False, progress: bool = True,
-              record: str = "none") -> Any:
+              record: str = "none", max_points: int = MAX_POINTS) -> Any:
     """Run (or resume) a sweep into DIR; returns the table of all points' trials.
 
     `executor` is "local", "ray" or an object with `map_unordered` (tests). The folder's
-    writer lock is held from the start: a second sweep (or protocol) on DIR is refused."""
+    writer lock is held from the start: a second sweep (or protocol) on DIR is refused.
+    A sweep of more than `max_points` points is refused before anything is prepared."""
     sweep = load_sweep(sweep_file)
+    points = point_count(sweep)
+    if points > max_points:
+        raise ConfigError(f"plans {points:,} points, more than the {max_points:,} allowed; preparing them alone takes "
+                          f"about {points / 64 / 60:,.0f} min before the first trial. Reduce the axes, or pass "
+                          f"--max-points {points} to run it anyway", file=sweep.source, field="axis")
+    log.info("sweep %s: %d point(s) (%s of %d axes)", sweep.name, points, sweep.combine, len(sweep.axes))
     folder = RunFolder(Path(out).resolve())  # point files name absolute paths: one spelling of DIR
     folder.prepare(resume=resume)
     folder.lock()  # before anything is read or written: another sweep may be writing DIR
@@ -83,6 +108,7 @@ def _run_locked(sweep: SweepConfig, folder: RunFolder, *, workers: int, executor
         raise ConfigError(f"the sweep differs ({', '.join(changed)}) from the one this folder was started with; "
                           "resume with the same sweep file or choose another --out", file=folder.directory)
     prepared = prepare_points(sweep, folder.directory, resume=previous is not None)
+    _remove_stale_point_files(folder.directory, prepared)
     meta = json.loads(json.dumps(sweep_metadata(sweep, prepared), default=str))
     if previous is not None and previous != meta:
         raise ConfigError("the sweep's points differ from the ones this folder was started with; resume with the "
@@ -98,6 +124,8 @@ def _run_locked(sweep: SweepConfig, folder: RunFolder, *, workers: int, executor
         refuse_mixed_content(folder, [resolver.job(s) for s in specs if s.trial_id in done])
     todo = [s for s in specs if s.trial_id not in done]
     recordings = None if record == "none" else str(folder.recordings)
+    if isinstance(executor, str):
+        note_workers(workers, len(todo))
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="trial", desc=sweep.name,
                disable=not progress, dynamic_ncols=True)
 

@@ -196,6 +196,10 @@ def parse_population(data: Any, *, file: str, library: BehaviourLibrary) -> Popu
     rest = placement.get("rest_offset_m")
     if not (isinstance(rest, list) and len(rest) == 3 and all(_number(c) for c in rest)):
         raise ConfigError(f"expected [x, y, z] in m, got {rest!r}", file=file, field="placement.rest_offset_m")
+    if math.dist(rest, (0.0, 0.0, 0.0)) > limit:
+        raise ConfigError(f"puts the resting hand {math.dist(rest, (0.0, 0.0, 0.0)):.3g} m from the shoulder; "
+                          f"allowed ≤ {limit} m (an arm's length: the hand starts from there)", file=file,
+                          field="placement.rest_offset_m")
 
     tendency_names = {f.name for f in fields(Tendencies)}
     styles = {}

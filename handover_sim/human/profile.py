@@ -79,6 +79,10 @@ class Placement:
         check(distance <= MAX_SHOULDER_DISTANCE_M, "shoulder_offset_m",
               f"the shoulder is {distance:.3g} m from the handover point; allowed ≤ {MAX_SHOULDER_DISTANCE_M} m "
               "(the hand must reach the object)")
+        rest = math.dist(self.rest_offset_m, (0.0, 0.0, 0.0))
+        check(rest <= MAX_SHOULDER_DISTANCE_M, "rest_offset_m",
+              f"puts the resting hand {rest:.3g} m from the shoulder; allowed ≤ {MAX_SHOULDER_DISTANCE_M} m (an arm's "
+              "length: the hand starts from there)")
 
 
 @dataclass(frozen=True, kw_only=True)

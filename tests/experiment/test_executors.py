@@ -100,3 +100,33 @@ def test_a_dying_worker_costs_only_its_item():
     assert [r for r in out if isinstance(r, tuple)] == [(3, "the trial's worker process died (exit code 7)")]
     with pytest.raises(RuntimeError, match="exit code 7"):
         list(ProcessExecutor(2).map_unordered(_die_on_three, range(6)))
+
+
+@pytest.mark.parametrize("address, match", [
+    ("not a host!!", "'not a host!!' is not a Ray address; give HOST:PORT"),
+    ("127.0.0.1:1", "nothing answers at '127.0.0.1:1'"),  # Ray retried this for minutes
+    ("head:99999", "is not a Ray address"),
+])
+def test_an_address_that_cannot_be_a_cluster_is_refused_before_anything_runs(address, match):
+    with pytest.raises(ConfigError, match=match) as err:
+        make_executor("ray", 2, address)
+    assert err.value.field == "--address"
+
+
+def test_a_ray_client_address_without_the_client_says_what_to_install():
+    import importlib.util
+
+    if importlib.util.find_spec("grpc") is not None:
+        pytest.skip("ray[client] is installed here")
+    with pytest.raises(ConfigError, match=r"needs pip install 'ray\[client\]'"):
+        make_executor("ray", 2, "ray://127.0.0.1:1")
+
+
+def test_without_an_address_a_local_instance_of_our_own_is_started(monkeypatch):
+    """A stale address file of a Ray that ended without `ray stop` made every later
+    --executor ray fail (num_cpus given when joining); "local" never joins one."""
+    calls = []
+    monkeypatch.setattr(ray, "init", lambda **kwargs: calls.append(kwargs))
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    assert RayExecutor(2)._connect(ray) is True
+    assert calls == [{"address": "local", "num_cpus": 2, "include_dashboard": False}]

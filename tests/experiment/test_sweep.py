@@ -128,6 +128,10 @@ AXIS = '[[axis]]\nkey = "trial.max_duration_s"\nvalues = [2.0, 3.0]\n'
     ('[set]\npopulation = "study"\n[[axis]]\nkey = "cohort_seed"\nvalues = [1]\n', "axis", "population"),
     ('population_model = "nope.toml"\n' + AXIS, "population_model", "file not found"),
     ("", "axis", "missing"),
+    ('[[axis]]\nkey = "master_seed"\nvalues = [1, 1.0]\n', "axis[0].values", r"1\.0 twice \(the same as 1\)"),
+    ('[[axis]]\nkey = "x"\nvalues = [[0, 1], [0.0, 1.0]]\n', "axis[0].values", "twice"),
+    ('[set]\n"trial.max_duration_s" = 1.0\n[set.trial]\nmax_duration_s = 2.0\n[[axis]]\nkey = "master_seed"\n'
+     'values = [1]\n', "set.trial.max_duration_s", r"gives 'trial.max_duration_s' twice .*1\.0 and 2\.0"),
 ])
 def test_bad_sweep_files_are_refused_with_the_field(folder, text, field, match):
     path = folder / "bad.toml"
