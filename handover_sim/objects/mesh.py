@@ -145,12 +145,24 @@ def load_mesh(file: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -
         raise _error(f"cannot read mesh {file}: {type(err).__name__}: {err}", "file") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise _error(f"mesh {file} holds no triangles", "file")
+    _refuse_non_finite(file)
     mesh = trimesh.Trimesh(vertices=np.asarray(loaded.vertices, dtype=float), faces=np.asarray(loaded.faces))
     mesh.merge_vertices()
     mesh.apply_scale(np.asarray(scale, dtype=float))
     if mesh.is_watertight and mesh.is_winding_consistent:
         mesh.fix_normals()  # only turns an inside-out mesh outwards (no graph search needed)
     return mesh
+
+
+def _refuse_non_finite(file: Path) -> None:
+    """A vertex with a NaN or infinite coordinate is an error (trimesh's processing drops
+    it silently, leaving a hole or a different shape)."""
+    raw = trimesh.load(file, force="mesh", skip_materials=True, process=False)
+    vertices = np.asarray(getattr(raw, "vertices", np.zeros((0, 3))), dtype=float)
+    bad = np.flatnonzero(~np.isfinite(vertices).all(axis=1))
+    if len(bad):
+        raise _error(f"mesh {file} has {len(bad)} vertex(es) with a non-finite coordinate (NaN or inf), e.g. "
+                     f"vertex {bad[0]} = {vertices[bad[0]].tolist()}; repair the mesh file", "file")
 
 
 def bounds_volume(mesh: trimesh.Trimesh) -> bool:
@@ -322,8 +334,11 @@ def asset_from_table(raw: dict[str, Any], base_dir: Path) -> MeshAsset:
         raise _error(f"must be one of {', '.join(COLLISION_MODES)}, got {collision!r}", "collision")
     com = _numbers(raw, "com_m", 3)
     inertia = _numbers(raw, "inertia_kg_m2", 6)
-    return load_mesh_part((base_dir / name).resolve(), scale=scale, collision=collision, com_m=com,
-                          inertia_kg_m2=inertia)
+    try:
+        path = (base_dir / name).resolve()
+    except (RuntimeError, OSError) as err:  # a symlink loop
+        raise _error(f"cannot resolve {name!r} ({err}); is it a symlink loop?", "file") from None
+    return load_mesh_part(path, scale=scale, collision=collision, com_m=com, inertia_kg_m2=inertia)
 
 
 def _is_number(value: Any) -> bool:

@@ -7,7 +7,9 @@ object is refused at load instead of running as trials that count as method fail
 - the density of each solid part, from its share of the mass and its volume;
 - a minimum part thickness;
 - the sliding, torsional and rolling friction within physical ranges;
-- the grasp width equal to the object's extent along the closing axis at the TCP.
+- the grasp width equal to the object's extent along the closing axis at the TCP;
+- the receiver's region apart from the pads' (else the hand and the fingers take the
+  object at the same place).
 
 The 30 catalogue objects lie well inside every bound (parts 178–11,300 kg/m³, thinnest
 part 2.5 mm, µ 0.3–0.5, grasp widths within 0.3 mm of the geometry).
@@ -21,10 +23,10 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from handover_sim.errors import ConfigError
-from handover_sim.objects.geometry import line_intervals_m
+from handover_sim.objects.geometry import human_grasp_box, line_intervals_m
 from handover_sim.objects.spec import LENGTH_TOL_M, ObjectSpec, PartSpec
 
-__all__ = ["DENSITY_RANGE_KG_M3", "FRICTION_RANGE", "MIN_THICKNESS_M", "check_plausible"]
+__all__ = ["DENSITY_RANGE_KG_M3", "FRICTION_RANGE", "MIN_THICKNESS_M", "PAD_HALF_WIDTH_M", "check_plausible"]
 
 #: Density of a solid part (kg/m³). 10 kg/m³ is below the lightest rigid foams
 #: (expanded polystyrene ≈ 15–30 kg/m³); 25,000 kg/m³ is above the densest element
@@ -41,6 +43,12 @@ FRICTION_RANGE = (0.05, 2.0)
 MAX_TORSIONAL_FRICTION_M = 0.05
 #: Rolling friction (m): MuJoCo's default is 1e-4 m; 1 cm already stops a rolling can.
 MAX_ROLLING_FRICTION_M = 0.01
+#: Half the width of a fingertip pad across the closing axis (m): the Franka Hand's
+#: pads are 17 mm wide (assets/fr3.xml, `left_pad`), rounded up.
+PAD_HALF_WIDTH_M = 0.01
+#: Overlap of the receiver's region and the pads' (m, on every axis) that is refused;
+#: touching bands (the potted meat can's meet at 3 cm) are fine.
+MAX_REGION_OVERLAP_M = 1e-3
 
 
 def _volume_and_thickness(part: PartSpec) -> tuple[float, float]:
@@ -104,3 +112,26 @@ def check_plausible(obj: ObjectSpec) -> None:
         raise ConfigError(
             f"{obj.grasp.width_m} m, but the object is {extent:.4f} m wide along the closing axis (x) at the TCP; "
             f"they must agree within {LENGTH_TOL_M * 1e3:g} mm", field="grasp.width_m")
+    _check_regions_apart(obj)
+
+
+def _check_regions_apart(obj: ObjectSpec) -> None:
+    """The receiver's region (`human_grasp`: its parts clipped to its band) must not
+    overlap the box the pads hold (across the grasp width at the TCP, one pad wide, over
+    the pads' band). The 30 catalogue objects keep ≥ 0 mm apart on some axis."""
+    grasp, band = obj.grasp, obj.human_grasp
+    try:
+        centre, half = human_grasp_box(obj)
+    except ValueError:  # no part in the band: reported where the hand aims
+        return
+    tcp = np.asarray(grasp.tcp_in_object_m)
+    pads_centre = np.array([tcp[0], tcp[1], (grasp.z_min_m + grasp.z_max_m) / 2])
+    pads_half = np.array([grasp.width_m / 2, PAD_HALF_WIDTH_M, (grasp.z_max_m - grasp.z_min_m) / 2])
+    overlap = (half + pads_half) - np.abs(centre - pads_centre)
+    if (overlap > MAX_REGION_OVERLAP_M).all():
+        raise ConfigError(
+            f"the receiver's region (z {band.z_min_m:g}…{band.z_max_m:g} m"
+            + (f" of parts {list(band.parts)}" if band.parts else "")
+            + f") overlaps the pads' (grasp z_min_m … z_max_m = {grasp.z_min_m:g}…{grasp.z_max_m:g} m, "
+            f"{grasp.width_m:g} m wide at the TCP) by {overlap.min() * 1e3:.3g} mm or more on every axis; the hand "
+            "and the fingers would take the object at the same place: move one band", field="human_grasp.z_max_m")

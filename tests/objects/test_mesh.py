@@ -342,3 +342,33 @@ def test_a_mesh_part_needs_vertices_or_a_file(tmp_path):
     path.write_text(path.read_text().replace('file = "box.obj"\n', ""))
     with pytest.raises(ConfigError, match=r"part\[box\]\.vertices_m.*mesh file: file = "):
         get_object(path)
+
+
+@pytest.mark.parametrize("with_mass_properties", [False, True], ids=["plain", "com-and-inertia-given"])
+def test_a_nan_vertex_is_refused_naming_it(tmp_path, with_mass_properties):
+    """A NaN vertex was dropped silently (with com_m/inertia_kg_m2), or blamed as open
+    edges (without them)."""
+    box = trimesh.creation.box(extents=(0.04, 0.05, 0.1))
+    box.apply_translation([0, 0, 0.05])
+    extra = ("com_m = [0.0, 0.0, 0.05]\ninertia_kg_m2 = [2e-4, 1.8e-4, 9e-5, 0.0, 0.0, 0.0]"
+             if with_mass_properties else "")
+    path = write_object(tmp_path, "nanbox", box, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
+                        human_hi=0.05, extra=extra)
+    obj_file = tmp_path / "nanbox.obj"
+    lines = obj_file.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("v "))
+    lines[first] = "v nan 0.025 0.0"
+    obj_file.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError, match=r"1 vertex\(es\) with a non-finite coordinate \(NaN or inf\), e\.g\. "
+                                          r"vertex 0 = \[nan, 0\.025, 0\.0\]") as err:
+        get_object(path)
+    assert "part[nanbox].file" in str(err.value) and "open edges" not in str(err.value)
+
+
+def test_a_symlink_loop_is_refused_naming_the_file(tmp_path):
+    path = write_object(tmp_path, "loop", None, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
+                        human_hi=0.05)
+    (tmp_path / "loop.obj").symlink_to(tmp_path / "loop.obj")
+    with pytest.raises(ConfigError, match=r"cannot resolve 'loop\.obj' .*symlink loop") as err:
+        get_object(path)
+    assert "part[loop].file" in str(err.value)

@@ -129,3 +129,25 @@ def test_catalogue_lies_inside_every_bound():
             assert thickness >= MIN_THICKNESS_M, (obj.name, part.name)
             density = obj.mass_kg * part.mass_fraction / volume
             assert DENSITY_RANGE_KG_M3[0] <= density <= DENSITY_RANGE_KG_M3[1], (obj.name, part.name)
+
+
+def test_a_receiver_band_reaching_into_the_pads_band_is_refused(write_toml):
+    """The hold check passed, and every trial had the hand and the fingers on the same
+    part of the object."""
+    text = CYLINDER_OBJECT.replace("z_m = [0.0, 0.05]", "z_m = [0.0, 0.08]")
+    with pytest.raises(ConfigError, match=r"receiver's region \(z 0…0\.08 m\) overlaps the pads' \(grasp z_min_m … "
+                                          r"z_max_m = 0\.06…0\.09 m") as info:
+        get_object(write_toml(text))
+    assert info.value.field == "human_grasp.z_max_m"
+    # touching bands are fine
+    assert get_object(write_toml(CYLINDER_OBJECT.replace("z_m = [0.0, 0.05]", "z_m = [0.0, 0.06]"), "b.toml"))
+
+
+def test_no_catalogue_object_has_its_receiver_region_on_the_pads():
+    from handover_sim.objects import load_catalog
+    from handover_sim.objects.plausibility import _check_regions_apart
+
+    catalogue = load_catalog()
+    assert len(catalogue) == 30
+    for obj in catalogue.values():
+        _check_regions_apart(obj)
