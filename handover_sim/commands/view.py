@@ -127,9 +127,14 @@ def _run(args: argparse.Namespace) -> int:
     else:
         trials = recorded_trials(run_dir)
     if not trials:
-        print(f"handover-sim view: no recordings in {run_dir / 'recordings'} "
-              "(the run used --record none, or no trial failed with --record failed; "
-              "record every trial with --record all)", file=sys.stderr)
+        if not run_dir.is_dir():
+            why = "no such folder"
+        elif not (run_dir / "recordings").is_dir() and not any(run_dir.glob("trials*")):
+            why = "not a run folder: it holds no trials and no recordings/"
+        else:
+            why = ("the run used --record none, or no trial failed with --record failed; record every trial "
+                   "with --record all")
+        print(f"handover-sim view: no recordings in {run_dir / 'recordings'} ({why})", file=sys.stderr)
         return 1
     if args.list:
         _print_list(trials)

@@ -181,6 +181,10 @@ def at_override(err: ConfigError, overrides: Mapping[str, Any] | None) -> Config
     for key in overrides or ():
         if field_name and (field_name == key or field_name.startswith(key + ".") or key.startswith(field_name + ".")):
             return ConfigError(err.message, entry=err.entry, field=f"--set {key}")
+    table = field_name.rpartition(".")[0]
+    for key in overrides or ():  # a check of two fields of one table, one of them set
+        if table and key.rpartition(".")[0] == table:
+            return ConfigError(f"{field_name}: {err.message}", entry=err.entry, field=f"--set {key}")
     return err
 
 

@@ -148,9 +148,13 @@ def explain(row: pd.Series) -> str:
     if outcome == "sim_error":
         return f"simulation error: {row.get('reason', '')}"
     if outcome == "no_release":
-        if "firm_grasp" not in behaviours:
-            return "never grasped; the participant gave up"
-        return "grasped, but no release before the participant's patience ran out"
+        reason = str(row.get("reason", "") or "")
+        if row.get("intervention") == True or "patience" in reason:  # noqa: E712 (NumPy bools, NaN)
+            if "firm_grasp" not in behaviours:
+                return "never grasped; the participant gave up"
+            return "grasped, but no release before the participant's patience ran out"
+        grasped = "grasped" if "firm_grasp" in behaviours else "never grasped"
+        return f"{grasped}; {reason}" if reason else f"{grasped}; no release"
     handover = row.get("handover_time_s")
     soon = handover is not None and not pd.isna(handover) and handover < 0.5
     last = next((b for b in reversed(behaviours) if b not in ("reach", "hold", "give_up")), "reach")

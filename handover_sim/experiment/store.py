@@ -279,12 +279,25 @@ class RunFolder:
         files = self.part_files()
         if not files:
             return pd.DataFrame()
-        table = _concat([_read_part(p) for p in files]).to_pandas()
+        parts = [_read_part(p) for p in files]
+        self._refuse_other_experiments(files, parts)
+        table = _concat(parts).to_pandas()
         duplicated = table["trial_id"][table["trial_id"].duplicated()]
         if len(duplicated):
             raise ConfigError(f"stores trial(s) {sorted(set(duplicated))[:5]} more than once (parts of two runs "
                               "mixed?); remove the surplus part files", file=self.trials_path)
         return table.sort_values("plan_index", kind="stable").reset_index(drop=True)
+
+    def _refuse_other_experiments(self, files: list[Path], parts: list[pa.Table]) -> None:
+        """Every part written by a protocol carries its experiment's fingerprint: a part
+        of another experiment (copied in) is refused, as `--resume` refuses it."""
+        expected = (self.read_experiment() or {}).get("fingerprint")
+        for path, part in zip(files, parts):
+            stored = (part.schema.metadata or {}).get(FINGERPRINT_KEY)
+            expected = expected or (stored.decode() if stored else None)
+            if stored is not None and stored.decode() != expected:
+                raise ConfigError(f"holds trials of another experiment (fingerprint {stored.decode()}, this folder's "
+                                  f"is {expected}); remove the file or move it to its own run folder", file=path)
 
     def done_ids(self) -> set[str]:
         with self._lock:

@@ -37,9 +37,17 @@ def _tables_to_named_arrays(node: Any, *, file: Path, where: str = "") -> Any:
     return node
 
 
+#: A redrawn cohort's path in a point file: the folder it names may have been moved.
+_COHORT_PATH = re.compile(r'"[^"\n]*/(cohorts/[^"/\n]+)"')
+
+
 def check_unchanged(path: Path, text: str, *, resume: bool) -> None:
-    """On resume, a point's files must be what the sweep folder was started with."""
-    if resume and path.exists() and path.read_text(encoding="utf-8") != text:
+    """On resume, a point's files must be what the sweep folder was started with (the
+    folder's own cohort paths aside: a copied sweep folder names its new place)."""
+    def same(t: str) -> str:
+        return _COHORT_PATH.sub(r'"\1"', t)
+
+    if resume and path.exists() and same(path.read_text(encoding="utf-8")) != same(text):
         raise ConfigError("differs from the file this sweep folder was started with (the base experiment, the "
                           "population model or the sweep changed?); resume with the same content or choose another "
                           "--out", file=path)

@@ -56,11 +56,29 @@ def _remove_stale_point_files(directory: Path, prepared: list[PreparedPoint]) ->
                 path.unlink()
 
 
-def sweep_metadata(sweep: SweepConfig, prepared: list[PreparedPoint]) -> dict[str, Any]:
+def sweep_metadata(sweep: SweepConfig, prepared: list[PreparedPoint], directory: Path | None = None) -> dict[str, Any]:
+    """The sweep's definition and points; paths inside `directory` relative to it (a
+    copied or moved sweep folder resumes)."""
+    def inside(path: Any) -> str:
+        return _in_folder(str(path), directory) if directory is not None else str(path)
+
     return sweep.to_dict() | {
-        "points": [{"id": p.point.id, "axes": dict(p.point.axes), "experiment_file": str(p.experiment_file),
-                    "population": p.config.population, "trials": len(p.specs)} for p in prepared],
+        "points": [{"id": p.point.id, "axes": dict(p.point.axes), "experiment_file": inside(p.experiment_file),
+                    "population": inside(p.config.population), "trials": len(p.specs)} for p in prepared],
         "trials": sum(len(p.specs) for p in prepared)}
+
+
+def _in_folder(path: str, directory: Path) -> str:
+    """`path` relative to `directory` if it lies inside it (also as stored by an earlier
+    version, absolute), else unchanged."""
+    prefix = str(directory).rstrip("/") + "/"
+    return path[len(prefix):] if path.startswith(prefix) else path
+
+
+def _relative_points(meta: dict[str, Any], directory: Path) -> dict[str, Any]:
+    points = [p | {k: _in_folder(str(p[k]), directory) for k in ("experiment_file", "population") if k in p}
+              for p in meta.get("points", [])]
+    return meta | {"points": points}
 
 
 def run_sweep(sweep_file: str | Path, out: str | Path, *, workers: int = 2, executor: Any = "local",
@@ -109,8 +127,8 @@ def _run_locked(sweep: SweepConfig, folder: RunFolder, *, workers: int, executor
                           "resume with the same sweep file or choose another --out", file=folder.directory)
     prepared = prepare_points(sweep, folder.directory, resume=previous is not None)
     _remove_stale_point_files(folder.directory, prepared)
-    meta = json.loads(json.dumps(sweep_metadata(sweep, prepared), default=str))
-    if previous is not None and previous != meta:
+    meta = json.loads(json.dumps(sweep_metadata(sweep, prepared, folder.directory), default=str))
+    if previous is not None and _relative_points(previous, folder.directory) != meta:
         raise ConfigError("the sweep's points differ from the ones this folder was started with; resume with the "
                           "same sweep file or choose another --out", file=folder.directory)
     folder.write_metadata(meta | {"source": str(sweep.source)}, sys.argv)

@@ -124,11 +124,12 @@ def test_missing_folder(tmp_path, capsys):
 
 def test_folder_without_recordings(tmp_path, capsys):
     assert main(["view", str(tmp_path), "--list"]) == 1
-    err = capsys.readouterr().err
-    assert "no recordings in" in err and "--record all" in err
+    err = capsys.readouterr().err  # an empty folder is no run that used --record none
+    assert "no recordings in" in err and "not a run folder: it holds no trials" in err and "--record" not in err
     (tmp_path / "recordings").mkdir()
     assert main(["view", str(tmp_path)]) == 1
-    assert "no recordings in" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "no recordings in" in err and "--record all" in err
 
 
 def test_failed_when_every_recorded_trial_succeeded(tmp_path, capsys):

@@ -115,3 +115,18 @@ def test_report_shows_the_non_default_settings_at_the_top(tmp_path, capsys):
     table["settings"] = "{}"
     assert "the defaults" in markdown(summarise(table))
     json.dumps(summary)  # the --json output
+
+
+def test_a_no_release_at_the_cap_is_not_called_a_give_up():
+    import pandas as pd
+
+    from handover_sim.experiment.report import explain
+
+    cap = pd.Series({"outcome": "no_release", "behaviours": "reach>firm_grasp>hold", "intervention": False,
+                     "reason": "no release within the 30 s cap"})
+    assert explain(cap) == "grasped; no release within the 30 s cap"
+    assert explain(pd.Series({**cap, "behaviours": "reach>touch_from_below"})) == \
+        "never grasped; no release within the 30 s cap"
+    gave_up = pd.Series({**cap, "intervention": True,
+                         "reason": "participant requested intervention (patience exceeded)"})
+    assert explain(gave_up) == "grasped, but no release before the participant's patience ran out"

@@ -226,3 +226,23 @@ def test_report_and_resume_on_a_torn_part_name_the_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count(f"{bad}: is not a readable part of the trial table") == 2 and "Traceback" not in err
     assert "remove this file" in err and "ArrowInvalid" not in err
+
+
+def test_a_part_of_another_experiment_is_refused_by_load_and_report(tmp_path, capsys):
+    """`--resume` refused such a folder, but `report` merged the foreign part."""
+    import shutil
+
+    from handover_sim.cli import main
+
+    runs = {}
+    for seed in (1, 2):
+        folder = RunFolder(tmp_path / f"run{seed}")
+        folder.begin({"name": "e", "master_seed": seed}, [], resume=False, command=["test"])
+        folder.append([_row(seed)])
+        folder.close()
+        runs[seed] = folder
+    shutil.copy(runs[2].part_files()[0], runs[1].trials_dir / "part-000009.parquet")
+    with pytest.raises(ConfigError, match=r"part-000009\.parquet: holds trials of another experiment \(fingerprint"):
+        RunFolder(tmp_path / "run1").load()
+    assert main(["report", str(tmp_path / "run1")]) == 2
+    assert "holds trials of another experiment" in capsys.readouterr().err

@@ -163,7 +163,7 @@ def test_a_bad_point_fails_before_any_trial(folder, tmp_path):
         key = "trial.max_duration_s"
         values = [2.0, -1.0]
     """)
-    with pytest.raises(ConfigError, match="positive number") as err:
+    with pytest.raises(ConfigError, match=r"must be a number of seconds in \[0.01, 600\], got -1.0") as err:
         run_sweep(path, tmp_path / "out", workers=1, progress=False)
     assert err.value.entry.startswith("point p001") and err.value.field == "trial.max_duration_s"
     assert not RunFolder(tmp_path / "out").trials_path.exists()

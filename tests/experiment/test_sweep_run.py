@@ -98,3 +98,35 @@ def _pid(_):
 
     time.sleep(0.3)
     return os.getpid()
+
+
+def test_a_copied_sweep_folder_resumes(tmp_path, sweep_file):
+    """sweep.json stored absolute paths: a copy of a finished sweep was refused as 'the
+    sweep's points differ'."""
+    import json
+    import shutil
+
+    first = run_sweep(sweep_file, tmp_path / "out", executor=SerialExecutor(), progress=False)
+    shutil.copytree(tmp_path / "out", tmp_path / "copy")
+    points = json.loads((tmp_path / "copy" / "sweep.json").read_text())["points"]
+    assert [p["experiment_file"] for p in points] == ["points/p000.toml", "points/p001.toml"]
+    ran = []
+
+    class Counting(SerialExecutor):
+        def map_unordered(self, fn, items, **kwargs):
+            items = list(items)
+            ran.extend(items)
+            return super().map_unordered(fn, items, **kwargs)
+
+    again = run_sweep(sweep_file, tmp_path / "copy", executor=Counting(), resume=True, progress=False)
+    assert ran == [] and sorted(again["trial_id"]) == sorted(first["trial_id"])
+
+
+def test_a_point_files_cohort_path_may_name_the_folders_new_place(tmp_path):
+    from handover_sim.experiment.sweep_cohort import check_unchanged
+
+    point = tmp_path / "p000.toml"
+    point.write_text('population = "/old/place/cohorts/p000.toml"\nmaster_seed = 1\n')
+    check_unchanged(point, 'population = "/new/place/cohorts/p000.toml"\nmaster_seed = 1\n', resume=True)
+    with pytest.raises(ConfigError, match="differs from the file this sweep folder was started with"):
+        check_unchanged(point, 'population = "/new/place/cohorts/p001.toml"\nmaster_seed = 1\n', resume=True)
