@@ -74,13 +74,3 @@ class Sleeps(ForceThr):
         time.sleep(1.0)
         return super().step(obs)
 
-
-class SleepsOnHeavy(ForceThr):
-    def reset(self, load_n, obs):
-        self._sleepy = load_n > HEAVY_N
-        super().reset(load_n, obs)
-
-    def step(self, obs):
-        if self._sleepy:
-            time.sleep(1.0)
-        return super().step(obs)
