@@ -103,6 +103,8 @@ def trial_settings(items: list[str], method: str, max_duration_s: float | None):
         if policy:
             load_policy_config(method, policy, override_prefix=f"policy.{method}")
     except ConfigError as err:
+        if err.field == "trial.max_duration_s" and "trial.max_duration_s" not in overrides:
+            raise ConfigError(err.message, field="--max-duration") from None
         raise at_override(err, overrides) from None
     return trial, robot, sensing, policy
 

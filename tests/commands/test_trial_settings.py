@@ -66,4 +66,4 @@ def test_bad_set_exits_2_naming_the_key_before_any_trial(item, words, capsys, mo
 
 def test_an_implausible_max_duration_exits_2_with_its_range(capsys):
     code, _, err = _run(MUST_SHOW + ["--max-duration", "1e-9"], capsys)
-    assert code == 2 and "trial.max_duration_s': must be a number of seconds in [0.01, 600], got 1e-09" in err
+    assert code == 2 and "'--max-duration': must be a number of seconds in [0.01, 600], got 1e-09" in err
