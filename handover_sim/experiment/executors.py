@@ -173,6 +173,7 @@ class ProcessExecutor:
         inflight: dict[Future, T] = {}
         finished = False
         broken: list[T] = []
+        processes: dict = {}  # the pool forgets its processes once broken; their exit codes are kept here
         try:
             while queue or inflight:
                 if interrupts.requested:
@@ -190,6 +191,7 @@ class ProcessExecutor:
                             break
                 finally:
                     signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
+                processes.update(getattr(pool, "_processes", None) or {})
                 done, _ = wait(inflight, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 for future in done:
                     item = inflight.pop(future)
@@ -198,8 +200,9 @@ class ProcessExecutor:
                         continue
                     yield future.result()
                 if (broken or pool._broken) and not inflight:
-                    codes = [p.exitcode for p in (getattr(pool, "_processes", None) or {}).values()
-                             if p.exitcode not in (None, 0)]
+                    for process in processes.values() if workers == 1 else ():  # alone: wait for its code
+                        process.join(timeout=1.0)
+                    codes = [p.exitcode for p in processes.values() if p.exitcode not in (None, 0)]
                     self._last_exit = codes[0] if codes else "unknown"
                     return broken
             finished = True

@@ -214,7 +214,7 @@ def test_box_takes_its_hull_and_matches_the_primitive_box(tmp_path, cache):
 def test_scale_pos_and_quat_place_the_mesh(tmp_path, cache):
     box = trimesh.creation.box(extents=(40.0, 50.0, 120.0))  # in mm, centred
     extra = 'scale = 0.001\npos_m = [0.0, 0.0, 0.025]\nquat = [0.7071067811865476, 0.7071067811865476, 0.0, 0.0]'
-    path = write_object(tmp_path, "lying_box", box, size=(0.04, 0.12, 0.05), width=0.04, z_band=(0.01, 0.03),
+    path = write_object(tmp_path, "lying_box", box, size=(0.04, 0.12, 0.05), width=0.04, z_band=(0.03, 0.045),
                         human_hi=0.02, extra=extra)
     obj = get_object(path)  # a quarter turn about x: the 120 mm edge lies along y
     np.testing.assert_allclose(obj.aabb_m()[1] - obj.aabb_m()[0], [0.04, 0.12, 0.05], atol=1e-9)

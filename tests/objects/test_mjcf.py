@@ -159,7 +159,7 @@ def test_mesh_part_sits_where_its_vertices_say(write_toml):
         tcp_in_object_m = [0.01, 0.0, 0.01]
         approach = "-y"
         [object.human_grasp]
-        z_m = [0.0, 0.05]
+        z_m = [0.025, 0.05]  # above the pads' band (an overlap is refused)
         [[object.part]]
         name = "wedge"
         type = "mesh"
