@@ -70,6 +70,8 @@ class GuardedPolicy:
         self.name = class_name(type(policy))
 
     def __getattr__(self, attribute: str) -> Any:
+        if "policy" not in self.__dict__:  # e.g. a copy being built
+            raise AttributeError(attribute)
         return getattr(self.__dict__["policy"], attribute)
 
     @property

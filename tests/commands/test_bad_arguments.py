@@ -33,7 +33,7 @@ def _exit_code(argv) -> int:
     (["--population", ""], "--population"),
     (["--seed", "-1"], "--seed"),
     (["--seed", "x"], "--seed"),
-    (["--max-duration", "-1"], "max_duration_s"),
+    (["--max-duration", "-1"], "--max-duration"),
 ])
 def test_bad_trial_arguments_exit_2(extra, words, no_trial, capsys):
     argv = TRIAL[:]
