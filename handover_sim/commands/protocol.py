@@ -37,7 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "Ray instance with --workers CPUs, or on the cluster at --address "
                              "(pip install -e '.[cluster]')")
     parser.add_argument("--address", default=None, metavar="ADDR",
-                        help="with --executor ray: join this Ray cluster (e.g. ray://head:10001 or auto)")
+                        help="with --executor ray: join this Ray cluster: HOST:PORT of its head (e.g. 10.0.0.5:6379) "
+                             "or auto; ray://HOST:10001 needs pip install 'ray[client]'")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="set",
                         help="override one value of the experiment file before it is validated (repeatable; "
                              "VALUE is TOML), e.g. --set robot.gripper_latency_s=0.3, "
@@ -62,7 +63,7 @@ def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.overrides import parse_set
     from handover_sim.experiment.report import markdown, write_report
     from handover_sim.experiment.executors import interrupt_exit_code
-    from handover_sim.experiment.runner import run_protocol
+    from handover_sim.experiment.runner import error_summary, run_protocol
 
     use_ycb_root(args.ycb_root)  # exported to the environment: worker processes inherit it
     overrides = parse_set(args.set)
@@ -88,4 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     summary = write_report(args.out)
     if not args.no_report:
         print(markdown(summary, title=f"{args.experiment}: {args.out}", run_dir=str(args.out)), end="")
-    return 0
+    errors = error_summary(table)
+    if errors:
+        print(f"handover-sim protocol: {errors}", file=sys.stderr)
+    return 1 if errors else 0

@@ -128,6 +128,10 @@ AXIS = '[[axis]]\nkey = "trial.max_duration_s"\nvalues = [2.0, 3.0]\n'
     ('[set]\npopulation = "study"\n[[axis]]\nkey = "cohort_seed"\nvalues = [1]\n', "axis", "population"),
     ('population_model = "nope.toml"\n' + AXIS, "population_model", "file not found"),
     ("", "axis", "missing"),
+    ('[[axis]]\nkey = "master_seed"\nvalues = [1, 1.0]\n', "axis[0].values", r"1\.0 twice \(the same as 1\)"),
+    ('[[axis]]\nkey = "x"\nvalues = [[0, 1], [0.0, 1.0]]\n', "axis[0].values", "twice"),
+    ('[set]\n"trial.max_duration_s" = 1.0\n[set.trial]\nmax_duration_s = 2.0\n[[axis]]\nkey = "master_seed"\n'
+     'values = [1]\n', "set.trial.max_duration_s", r"gives 'trial.max_duration_s' twice .*1\.0 and 2\.0"),
 ])
 def test_bad_sweep_files_are_refused_with_the_field(folder, text, field, match):
     path = folder / "bad.toml"
@@ -159,7 +163,7 @@ def test_a_bad_point_fails_before_any_trial(folder, tmp_path):
         key = "trial.max_duration_s"
         values = [2.0, -1.0]
     """)
-    with pytest.raises(ConfigError, match="positive number") as err:
+    with pytest.raises(ConfigError, match=r"must be a number of seconds in \[0.01, 600\], got -1.0") as err:
         run_sweep(path, tmp_path / "out", workers=1, progress=False)
     assert err.value.entry.startswith("point p001") and err.value.field == "trial.max_duration_s"
     assert not RunFolder(tmp_path / "out").trials_path.exists()
@@ -265,7 +269,7 @@ class _Interrupting:
     def __init__(self, n):
         self.n = n
 
-    def map_unordered(self, fn, items):
+    def map_unordered(self, fn, items, **kwargs):
         for i, result in enumerate(SerialExecutor().map_unordered(fn, items)):
             if i == self.n:
                 raise KeyboardInterrupt

@@ -214,7 +214,7 @@ def test_box_takes_its_hull_and_matches_the_primitive_box(tmp_path, cache):
 def test_scale_pos_and_quat_place_the_mesh(tmp_path, cache):
     box = trimesh.creation.box(extents=(40.0, 50.0, 120.0))  # in mm, centred
     extra = 'scale = 0.001\npos_m = [0.0, 0.0, 0.025]\nquat = [0.7071067811865476, 0.7071067811865476, 0.0, 0.0]'
-    path = write_object(tmp_path, "lying_box", box, size=(0.04, 0.12, 0.05), width=0.04, z_band=(0.01, 0.03),
+    path = write_object(tmp_path, "lying_box", box, size=(0.04, 0.12, 0.05), width=0.04, z_band=(0.03, 0.045),
                         human_hi=0.02, extra=extra)
     obj = get_object(path)  # a quarter turn about x: the 120 mm edge lies along y
     np.testing.assert_allclose(obj.aabb_m()[1] - obj.aabb_m()[0], [0.04, 0.12, 0.05], atol=1e-9)
@@ -342,3 +342,33 @@ def test_a_mesh_part_needs_vertices_or_a_file(tmp_path):
     path.write_text(path.read_text().replace('file = "box.obj"\n', ""))
     with pytest.raises(ConfigError, match=r"part\[box\]\.vertices_m.*mesh file: file = "):
         get_object(path)
+
+
+@pytest.mark.parametrize("with_mass_properties", [False, True], ids=["plain", "com-and-inertia-given"])
+def test_a_nan_vertex_is_refused_naming_it(tmp_path, with_mass_properties):
+    """A NaN vertex was dropped silently (with com_m/inertia_kg_m2), or blamed as open
+    edges (without them)."""
+    box = trimesh.creation.box(extents=(0.04, 0.05, 0.1))
+    box.apply_translation([0, 0, 0.05])
+    extra = ("com_m = [0.0, 0.0, 0.05]\ninertia_kg_m2 = [2e-4, 1.8e-4, 9e-5, 0.0, 0.0, 0.0]"
+             if with_mass_properties else "")
+    path = write_object(tmp_path, "nanbox", box, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
+                        human_hi=0.05, extra=extra)
+    obj_file = tmp_path / "nanbox.obj"
+    lines = obj_file.read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("v "))
+    lines[first] = "v nan 0.025 0.0"
+    obj_file.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError, match=r"1 vertex\(es\) with a non-finite coordinate \(NaN or inf\), e\.g\. "
+                                          r"vertex 0 = \[nan, 0\.025, 0\.0\]") as err:
+        get_object(path)
+    assert "part[nanbox].file" in str(err.value) and "open edges" not in str(err.value)
+
+
+def test_a_symlink_loop_is_refused_naming_the_file(tmp_path):
+    path = write_object(tmp_path, "loop", None, size=(0.04, 0.05, 0.1), width=0.04, z_band=(0.06, 0.09),
+                        human_hi=0.05)
+    (tmp_path / "loop.obj").symlink_to(tmp_path / "loop.obj")
+    with pytest.raises(ConfigError, match=r"cannot resolve 'loop\.obj' .*symlink loop") as err:
+        get_object(path)
+    assert "part[loop].file" in str(err.value)
