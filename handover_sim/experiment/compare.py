@@ -12,6 +12,8 @@ import pandas as pd
 
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.store import RunFolder
+from handover_sim.experiment.sweep import is_sweep_folder
+from handover_sim.experiment.sweep_share import sweep_table
 from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 
 __all__ = ["Comparison", "compare_runs"]
@@ -60,5 +62,10 @@ def compare_tables(first: pd.DataFrame, second: pd.DataFrame) -> Comparison:
 
 
 def compare_runs(first: str, second: str) -> Comparison:
-    """Compare the trial tables of two run folders (protocol or sweep)."""
-    return compare_tables(RunFolder(first).load(), RunFolder(second).load())
+    """Compare the trial tables of two run folders (protocol or sweep: every point's
+    trials, a shared trial under each point that reads it)."""
+    return compare_tables(_table(first), _table(second))
+
+
+def _table(directory: str) -> pd.DataFrame:
+    return sweep_table(directory) if is_sweep_folder(directory) else RunFolder(directory).load()

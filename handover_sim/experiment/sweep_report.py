@@ -5,7 +5,8 @@ active_sensing leads both baselines by at least 20 points (ranking stability).
 Rates, intervals and handover times are those of the run report
 (`handover_sim.experiment.report.summarise`: a t interval over per-participant rates),
 computed on each point's trials, and for an axis value on the trials of every point
-with that value (pooled over the other axes). A participant is identified by its
+with that value (pooled over the other axes). A trial shared by two points (run once,
+`experiment/sweep_share.py`) counts at each of them. A participant is identified by its
 population file and id, so two redrawn cohorts never merge into one person.
 """
 
@@ -21,8 +22,8 @@ import pandas as pd
 
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.report import REPORT_JSON, REPORT_MD, summarise
-from handover_sim.experiment.store import RunFolder
 from handover_sim.experiment.sweep import is_sweep_folder, read_sweep_metadata
+from handover_sim.experiment.sweep_share import sweep_table
 
 #: The method the sweep asks about and its baselines.
 SUBJECT = "active_sensing"
@@ -64,7 +65,7 @@ def summarise_sweep(directory: str | Path) -> dict[str, Any]:
     """Everything the sweep report shows, as plain data (the `--json` output)."""
     directory = Path(directory)
     meta = read_sweep_metadata(directory)
-    table = RunFolder(directory).load()
+    table = sweep_table(directory, meta)
     if not len(table):
         raise ConfigError("no trials in the sweep's results table yet", file=directory)
     points = []
