@@ -23,7 +23,6 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Callable, Iterable, Iterator, Literal, Protocol, TypeVar
 
@@ -86,6 +85,24 @@ class _Interrupts:
         self.requested = True
 
 
+class _Feed:
+    """The items, taken one at a time as a worker frees up (a lazy plan is never held
+    whole); true while any is left."""
+
+    _END = object()
+
+    def __init__(self, items: Iterable[T]) -> None:
+        self._items = iter(items)
+        self._next = next(self._items, self._END)
+
+    def __bool__(self) -> bool:
+        return self._next is not self._END
+
+    def take(self) -> T:
+        item, self._next = self._next, next(self._items, self._END)
+        return item
+
+
 class SerialExecutor:
     """In this process, one after another (debugging, `--workers 1`)."""
 
@@ -135,7 +152,7 @@ class ProcessExecutor:
         self.workers = workers
 
     def map_unordered(self, fn: Callable[[T], R], items: Iterable[T]) -> Iterator[R]:
-        queue = deque(items)
+        queue = _Feed(items)
         # fork on Linux: workers start at once with the parent's imports, and are the
         # children of the thread that submits (what PR_SET_PDEATHSIG watches).
         context = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
@@ -153,7 +170,7 @@ class ProcessExecutor:
                     signal.pthread_sigmask(signal.SIG_BLOCK, set(INTERRUPT_SIGNALS))
                     try:
                         while queue and len(inflight) < IN_FLIGHT_PER_WORKER * self.workers:
-                            inflight.add(pool.submit(fn, queue.popleft()))
+                            inflight.add(pool.submit(fn, queue.take()))
                     finally:
                         signal.pthread_sigmask(signal.SIG_UNBLOCK, set(INTERRUPT_SIGNALS))
                     done, _ = wait(inflight, timeout=POLL_S, return_when=FIRST_COMPLETED)
@@ -212,7 +229,7 @@ class RayExecutor:
         try:
             cpus = int(ray.cluster_resources().get("CPU", self.workers)) if self.address else self.workers
             task = ray.remote(num_cpus=1)(fn)
-            queue = deque(items)
+            queue = _Feed(items)
             inflight: list = []
             with _Interrupts() as interrupts:
                 try:
@@ -220,7 +237,7 @@ class RayExecutor:
                         if interrupts.requested:
                             raise KeyboardInterrupt
                         while queue and len(inflight) < IN_FLIGHT_PER_WORKER * max(cpus, 1):
-                            inflight.append(task.remote(queue.popleft()))
+                            inflight.append(task.remote(queue.take()))
                         ready, inflight = ray.wait(inflight, num_returns=1, timeout=POLL_S)
                         for ref in ready:
                             yield ray.get(ref)

@@ -98,32 +98,43 @@ def _method_order(table: pd.DataFrame) -> list[str]:
     return [m for m in preferred if m in present] + [m for m in present if m not in preferred]
 
 
-def summarise(table: pd.DataFrame) -> dict[str, Any]:
-    """Everything the report shows, as plain data (the `--json` output)."""
-    if not len(table):
-        raise ConfigError("no trials in the results table yet")
+def method_summaries(table: pd.DataFrame) -> dict[str, Any]:
+    """Per method: trials, success rate with its t interval over per-participant rates,
+    outcome counts and handover times (simulation errors excluded from rates)."""
     valid = table[table["outcome"] != "sim_error"]
+    success = valid["outcome"] == "success"
     methods: dict[str, Any] = {}
     for method in _method_order(table):
         rows = table[table["method"] == method]
-        ok = valid[valid["method"] == method]
-        per_participant = ok.groupby("participant")["outcome"].apply(lambda s: float((s == "success").mean()))
-        lo, hi = t_interval(per_participant.to_numpy())
+        chosen = valid["method"] == method
+        ok, ok_success = valid[chosen], success[chosen]
+        per_participant = ok_success.groupby(ok["participant"]).mean()
+        lo, hi = t_interval(per_participant.to_numpy(dtype=float))
         # Handover time: first human contact → release decision, for releases after a contact.
         times = ok["handover_time_s"].dropna().to_numpy(dtype=float)
+        outcomes = rows["outcome"].value_counts()
         methods[method] = {
             "n": int(len(ok)),
-            "success_rate": float((ok["outcome"] == "success").mean()) if len(ok) else math.nan,
+            "success_rate": float(ok_success.mean()) if len(ok) else math.nan,
             "ci95": [lo, hi],
             "participants": int(per_participant.size),
-            "per_participant": {k: v for k, v in per_participant.items()},
-            "outcomes": {o: int((rows["outcome"] == o).sum()) for o in OUTCOMES},
+            "per_participant": {k: float(v) for k, v in per_participant.items()},
+            "outcomes": {o: int(outcomes.get(o, 0)) for o in OUTCOMES},
             "handover_time_s": {
                 "median": float(np.median(times)) if len(times) else math.nan,
                 "iqr": [float(np.percentile(times, 25)), float(np.percentile(times, 75))] if len(times) else [math.nan] * 2,
                 "n": int(len(times)),
             },
         }
+    return methods
+
+
+def summarise(table: pd.DataFrame) -> dict[str, Any]:
+    """Everything the report shows, as plain data (the `--json` output)."""
+    if not len(table):
+        raise ConfigError("no trials in the results table yet")
+    valid = table[table["outcome"] != "sim_error"]
+    methods = method_summaries(table)
     breakdown = {}
     for key in ("weight_class", "first_behaviour", "object"):
         if key in valid:

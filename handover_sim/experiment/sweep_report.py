@@ -3,7 +3,7 @@ and handover time against the axis value; at each point, the best method and whe
 active_sensing leads both baselines by at least 20 points (ranking stability).
 
 Rates, intervals and handover times are those of the run report
-(`handover_sim.experiment.report.summarise`: a t interval over per-participant rates),
+(`handover_sim.experiment.report.method_summaries`: a t interval over per-participant rates),
 computed on each point's trials, and for an axis value on the trials of every point
 with that value (pooled over the other axes). A trial shared by two points (run once,
 `experiment/sweep_share.py`) counts at each of them. A participant is identified by its
@@ -18,10 +18,11 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.report import REPORT_JSON, REPORT_MD, summarise
+from handover_sim.experiment.report import REPORT_JSON, REPORT_MD, method_summaries
 from handover_sim.experiment.sweep import is_sweep_folder, read_sweep_metadata
 from handover_sim.experiment.sweep_share import sweep_table
 
@@ -34,11 +35,11 @@ LEAD = 0.20
 RANKING_PNG = "sweep_ranking.png"
 
 
-def _methods(table: pd.DataFrame) -> dict[str, Any]:
-    """Per method: success rate, CI, n and handover time, by the run report's rules."""
-    people = table.assign(participant=table["population"].astype(str) + ":" + table["participant"].astype(str))
+def _methods(people: pd.DataFrame) -> dict[str, Any]:
+    """Per method: success rate, CI, n and handover time, by the run report's rules
+    (`people`: participants named `<population>:<id>`)."""
     out = {}
-    for name, m in summarise(people)["methods"].items():
+    for name, m in method_summaries(people).items():
         out[name] = {"success_rate": _clean(m["success_rate"]), "ci95": [_clean(x) for x in m["ci95"]], "n": m["n"],
                      "participants": m["participants"], "handover_time_s": {
                          "median": _clean(m["handover_time_s"]["median"]),
@@ -68,9 +69,18 @@ def summarise_sweep(directory: str | Path) -> dict[str, Any]:
     table = sweep_table(directory, meta)
     if not len(table):
         raise ConfigError("no trials in the sweep's results table yet", file=directory)
+    table = table.assign(participant=table["population"].astype(str) + ":" + table["participant"].astype(str))
+    # Row positions per point, found once (a filter per point would read the whole table
+    # once per point: quadratic in a large sweep).
+    at = table.groupby("point", sort=False).indices
+
+    def rows_of(ids: list[str]) -> pd.DataFrame:
+        found = [at[i] for i in ids if i in at]
+        return table.iloc[np.sort(np.concatenate(found))] if found else table.iloc[:0]
+
     points = []
     for p in meta["points"]:
-        rows = table[table["point"] == p["id"]]
+        rows = rows_of([p["id"]])
         entry = {"id": p["id"], "axes": p["axes"], "trials": int(len(rows)), "planned": p["trials"]}
         if len(rows):
             entry["methods"] = _methods(rows)
@@ -84,7 +94,7 @@ def summarise_sweep(directory: str | Path) -> dict[str, Any]:
         for value in axis["values"]:
             ids = [p["id"] for p in meta["points"]
                    if key in p["axes"] and json.dumps(p["axes"][key]) == json.dumps(value)]
-            rows = table[table["point"].isin(ids)]
+            rows = rows_of(ids)
             if len(rows):
                 entries.append({"value": value, "points": ids, "methods": _methods(rows)})
         by_axis[key] = entries

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.executors import ProcessExecutor, RayExecutor, SerialExecutor, make_executor
+from handover_sim.experiment.executors import (IN_FLIGHT_PER_WORKER, ProcessExecutor, RayExecutor, SerialExecutor,
+                                              make_executor)
 from handover_sim.experiment.runner import run_protocol
 from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 
@@ -52,6 +53,23 @@ def test_process_pool_runs_in_parallel_in_other_processes():
     pids = list(ProcessExecutor(2).map_unordered(_pid_after, [0.5] * 4))
     assert os.getpid() not in pids and len(set(pids)) == 2
     assert time.monotonic() - start < 1.8  # two at a time, not one after another
+
+
+@pytest.mark.parametrize("executor", [SerialExecutor(), ProcessExecutor(2)], ids=["serial", "process"])
+def test_executors_take_the_items_as_workers_free_up(executor):
+    """A plan handed over lazily is never pulled whole: when the first result arrives,
+    at most the in-flight jobs (2 per worker) and the next one have been taken."""
+    taken = []
+
+    def items():
+        for i in range(100):
+            taken.append(i)
+            yield i
+
+    results = executor.map_unordered(_square, items())
+    first = next(results)
+    assert len(taken) <= IN_FLIGHT_PER_WORKER * 2 + 1
+    assert sorted([first, *results]) == sorted(x * x for x in range(100)) and len(taken) == 100
 
 
 ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[cluster]')")
