@@ -17,6 +17,8 @@ TARGETS: dict[str, tuple[str, str]] = {
     "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.experiment.runner:bench"),
     "store": ("per-trial append cost of the trial table with 100 vs 20,000 trials stored",
               "handover_sim.bench.store:run"),
+    "scale": ("a 10^3/10^4/10^5-trial sweep of synthetic rows: planning, peak memory, part files, report",
+              "handover_sim.bench.scale:run"),
     "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.viz.recording:bench"),
 }
 
