@@ -125,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
               f"({r['planning_us_per_trial']:.0f} µs per trial), store {r['store_s']:.1f} s, {r['parts']} part files, "
               f"driver peak memory {r['driver_mb']:.0f} MB over {r['peak_rss_mb'] - r['driver_mb']:.0f} MB at start, "
               f"report {r['report_s']:.1f} s", flush=True)
-    print(f"growth per 10× trials (linear: ×10; per trial: ×1): planning per trial {_growth(rows, 'planning_us_per_trial')}"
+    print("growth per 10× trials (linear: ×10; per trial: ×1): planning per trial "
+          f"{_growth(rows, 'planning_us_per_trial')}"
           f"; peak memory {_growth(rows, 'driver_mb')}; part files {_growth(rows, 'parts')}; "
           f"report time {_growth(rows, 'report_s')}")
     return 0

@@ -13,7 +13,8 @@ def test_a_small_scale_run_stores_and_reports_every_synthetic_row(tmp_path):
     figures = measure(60, tmp_path, per_point=30)
     assert figures["trials"] == 60 and figures["points"] == 2
     table = RunFolder(tmp_path / "sweep").load()
-    assert len(table) == 60 and (table.groupby("point").size() == 30).all() and table["synthetic"].all() and table["trial_id"].is_unique
+    assert len(table) == 60 and (table.groupby("point").size() == 30).all()
+    assert table["synthetic"].all() and table["trial_id"].is_unique
     assert set(table["point"]) == {"p000", "p001"} and set(table["axis.trial.max_duration_s"]) == {20.0, 20.01}
     assert 1 <= figures["parts"] == len(RunFolder(tmp_path / "sweep").part_files())
     assert figures["planning_us_per_trial"] > 0 and figures["report_s"] > 0

@@ -5,6 +5,7 @@ nodes are stopped by their process groups (never `ray stop`, which would stop ev
 Ray on the machine), and no process of theirs may remain."""
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -125,6 +126,7 @@ def test_two_node_cluster_runs_the_smoke_protocol_identical_to_local(tmp_path):
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+        shutil.rmtree(temp_dir, ignore_errors=True)
     assert len(seen) >= 4, seen  # at least gcs_server and a raylet per node were watched
     local = subprocess.run([str(BIN / "handover-sim"), "protocol", "smoke", "--workers", "2", "--out",
                             str(tmp_path / "local"), "--record", "none"], capture_output=True, text=True, timeout=1800)
