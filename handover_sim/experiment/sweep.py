@@ -34,7 +34,8 @@ Arrays of tables of the population model are addressed by their `name`:
 prefix of the base experiment's population and is written to `DIR/cohorts/`; every
 point's resolved experiment is written to `DIR/points/<point>.toml`, so one point can
 be rerun alone with `handover-sim protocol DIR/points/<point>.toml` (its whole plan). Every point is
-built and validated (experiment, cohort, names, assignment) before the first trial.
+built and validated (experiment, cohort, names, assignment) before the first trial. A
+trial two points plan with the same content runs once (`sweep_share.py`).
 """
 
 from __future__ import annotations
