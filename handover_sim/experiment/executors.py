@@ -25,7 +25,6 @@ import socket
 import sys
 import threading
 import time
-from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, Literal, Protocol, TypeVar
@@ -91,6 +90,30 @@ class _Interrupts:
         self.requested = True
 
 
+class _Feed:
+    """The items, taken one at a time as a worker frees up (a lazy plan is never held
+    whole); true while any is left. An item taken and not submitted goes back first."""
+
+    _END = object()
+
+    def __init__(self, items: Iterable[T]) -> None:
+        self._items = iter(items)
+        self._back: list[T] = []
+        self._next = next(self._items, self._END)
+
+    def __bool__(self) -> bool:
+        return bool(self._back) or self._next is not self._END
+
+    def popleft(self) -> T:
+        if self._back:
+            return self._back.pop()
+        item, self._next = self._next, next(self._items, self._END)
+        return item
+
+    def appendleft(self, item: T) -> None:
+        self._back.append(item)
+
+
 class SerialExecutor:
     """In this process, one after another (debugging, `--workers 1`)."""
 
@@ -147,13 +170,15 @@ class ProcessExecutor:
 
     def map_unordered(self, fn: Callable[[T], R], items: Iterable[T], *,
                       lost: Callable[[T, str], R] | None = None) -> Iterator[R]:
-        queue = deque(items)
-        workers = min(self.workers, len(queue))  # no more processes than jobs
+        # no more processes than jobs (a lazy plan's size is not known here: the runner
+        # clamps --workers to the trials)
+        workers = min(self.workers, len(items)) if hasattr(items, "__len__") else self.workers
+        queue = _Feed(items)
         with _Interrupts() as interrupts:
             while queue:
                 suspects = yield from self._run_pool(fn, queue, workers, interrupts)
                 for item in suspects:  # the pool broke: find the job that broke it
-                    alone = deque([item])
+                    alone = _Feed([item])
                     if (yield from self._run_pool(fn, alone, 1, interrupts)):
                         code = self._last_exit
                         reason = f"the trial's worker process died (exit code {code})"
@@ -161,7 +186,7 @@ class ProcessExecutor:
                             raise RuntimeError(f"a job's worker process died (exit code {code})")
                         yield lost(item, reason)
 
-    def _run_pool(self, fn: Callable[[T], R], queue: deque, workers: int,
+    def _run_pool(self, fn: Callable[[T], R], queue: _Feed, workers: int,
                   interrupts: _Interrupts) -> Iterator[R]:
         """Run `queue`'s items in a fresh pool of `workers`; returns the items in flight
         when the pool broke (then the rest stays in `queue`), else []."""
@@ -255,7 +280,7 @@ class RayExecutor:
         try:
             cpus = int(ray.cluster_resources().get("CPU", self.workers)) if self.address else self.workers
             task = ray.remote(num_cpus=1)(fn)
-            queue = deque(items)
+            queue = _Feed(items)
             inflight: dict = {}
             crashed = tuple(getattr(ray.exceptions, name) for name in ("WorkerCrashedError", "OutOfMemoryError")
                             if hasattr(ray.exceptions, name))
