@@ -14,6 +14,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("first", help="a run folder (protocol or sweep)")
     parser.add_argument("second", help="another run folder")
+    parser.add_argument("--method", action="append", default=None, metavar="NAME",
+                        help="compare only this method's trials (repeatable; default: every trial), e.g. the "
+                             "compared methods of a run that added a diagnostic")
     parser.add_argument("--most", type=int, default=20, metavar="N", help="differing cells to list (default 20)")
     parser.set_defaults(func=_run)
 
@@ -21,7 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.compare import compare_runs
 
-    result = compare_runs(args.first, args.second)
+    result = compare_runs(args.first, args.second, methods=args.method)
     if result.only_in_one:
         print(f"columns in one table only (not compared): {', '.join(result.only_in_one)}")
     if result.identical:

@@ -59,6 +59,10 @@ def compare_tables(first: pd.DataFrame, second: pd.DataFrame) -> Comparison:
     return Comparison(rows=len(common), columns=columns, only_in_one=only, missing_trials=missing, cells=cells)
 
 
-def compare_runs(first: str, second: str) -> Comparison:
-    """Compare the trial tables of two run folders (protocol or sweep)."""
-    return compare_tables(RunFolder(first).load(), RunFolder(second).load())
+def compare_runs(first: str, second: str, *, methods: list[str] | None = None) -> Comparison:
+    """Compare the trial tables of two run folders (protocol or sweep); with `methods`,
+    only those methods' trials (e.g. a run with a diagnostic added against one without)."""
+    tables = [RunFolder(first).load(), RunFolder(second).load()]
+    if methods:
+        tables = [t[t["method"].isin(methods)] if "method" in t else t for t in tables]
+    return compare_tables(*tables)

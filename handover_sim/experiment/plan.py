@@ -10,6 +10,13 @@ the key is participant × object only: every method meets the same human draw, r
 start pose and sensor noise (the trial spawns its robot, sensing and human streams from
 that seed); with "independent" the method is part of the key.
 
+Diagnostics (the experiment's `diagnostics`, e.g. the oracle release) come after every
+method trial and draw nothing from the design's stream, so adding one changes no method
+trial (not its seed, order or plan index). Each meets the draw of the method trials it
+is paired with: with "common" one trial per participant × object under the shared seed
+(`P01/mug/oracle`); with "independent" one per method trial under that trial's seed
+(`P01/mug/oracle@force_thr`), the headroom of that very trial.
+
     experiment ─ plan() ─► [TrialSpec …] ─ ContentResolver ─► [TrialJob …] ─► executor
 
 `plan_jobs` resolves each distinct object, participant and method once (one read of
@@ -21,6 +28,7 @@ from __future__ import annotations
 
 import json
 import zlib
+from dataclasses import replace
 from typing import Any, Mapping
 
 import numpy as np
@@ -35,7 +43,7 @@ from handover_sim.policy.interface import Policy
 from handover_sim.policy.loading import load_policy_config
 from handover_sim.trial.job import TrialJob
 
-__all__ = ["ContentResolver", "assign_objects", "plan", "plan_jobs", "resolve_job", "stable_id", "trial_seed"]
+__all__ = ["ContentResolver", "assign_objects", "diagnostic_specs", "plan", "plan_jobs", "resolve_job", "stable_id", "trial_seed"]
 
 #: Spawn-key tags separating the design draw from per-trial draws.
 _DESIGN_TAG = 0
@@ -97,6 +105,7 @@ def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[T
         names.participants, names.objects, per_participant=config.objects_per_participant,
         per_object=config.participants_per_object, rng=rng, file=config.source)
     specs: list[TrialSpec] = []
+    written: list[tuple[str, str]] = []
     for participant in names.participants:
         methods = [names.methods[i] for i in rng.permutation(len(names.methods))]
         order = 0
@@ -121,8 +130,32 @@ def plan(config: ExperimentConfig, names: ResolvedNames | None = None) -> list[T
                     sensing=config.sensing,
                     policy=dict(config.policy.get(method, {})),
                 ))
+                written.append((obj, method))
                 order += 1
-    return specs
+    return specs + diagnostic_specs(config, names, specs, written)
+
+
+def diagnostic_specs(config: ExperimentConfig, names: ResolvedNames, specs: list[TrialSpec],
+                     written: list[tuple[str, str]]) -> list[TrialSpec]:
+    """The diagnostic trials paired with the method trials `specs` (see the module doc);
+    `written` holds each spec's object and method as the experiment file names them."""
+    out: list[TrialSpec] = []
+    order = {s.participant: s.session_order + 1 for s in specs}  # after each participant's method blocks
+    for diagnostic in names.diagnostics:
+        seen: set[tuple[str, str]] = set()
+        for spec, (obj, method) in zip(specs, written):
+            if config.pairing == "common":
+                if (spec.participant, obj) in seen:
+                    continue
+                seen.add((spec.participant, obj))
+                trial_id = f"{spec.participant}/{obj}/{diagnostic}"
+            else:
+                trial_id = f"{spec.participant}/{obj}/{diagnostic}@{method}"
+            out.append(replace(spec, trial_id=trial_id, method=names.at(diagnostic), diagnostic=True,
+                               session_order=order[spec.participant], plan_index=len(specs) + len(out),
+                               policy=dict(config.policy.get(diagnostic, {}))))
+            order[spec.participant] += 1
+    return out
 
 
 class ContentResolver:

@@ -73,6 +73,10 @@ class TrialSpec:
     sensing: SensingConfig = field(default_factory=SensingConfig)
     #: Overrides of the method's policy file (`[policy.<method>]`), merged before it is built.
     policy: Mapping[str, Any] = field(default_factory=dict)
+    #: A diagnostic trial (the experiment's `diagnostics`, e.g. the oracle release): it
+    #: meets the draw (seed) of the method trial(s) it is paired with and is reported
+    #: apart from the compared methods.
+    diagnostic: bool = False
 
     def to_row(self) -> dict[str, Any]:
         """Flat columns for the results table."""
@@ -96,6 +100,11 @@ class ExperimentConfig:
     participants_per_object: int
     methods: tuple[str, ...]
     master_seed: int
+    #: Diagnostic release policies (e.g. "oracle", which reads the ground-truth label) run
+    #: beside the methods, outside the design's method blocks, each under the draw of the
+    #: methods' trials: one trial per participant × object with "common" pairing, one per
+    #: method trial (its seed) with "independent". Adding one changes no method's trial.
+    diagnostics: tuple[str, ...] = ()
     behaviour: str | None = None
     trial: TrialSettings = field(default_factory=TrialSettings)
     #: `[robot]`: gripper latency, wrist reach, operational box.
@@ -116,11 +125,14 @@ class ExperimentConfig:
             check(getattr(self, name) >= 1, name, f"must be a positive integer, got {getattr(self, name)}")
         check(self.master_seed >= 0, "master_seed", f"must be a non-negative integer, got {self.master_seed}")
         check(bool(self.methods), "methods", "must be a non-empty list of policy names or paths")
-        for name in ("participants", "objects", "methods"):
+        for name in ("participants", "objects", "methods", "diagnostics"):
             values = getattr(self, name)
             twice = sorted({v for v in values if values.count(v) > 1})
             check(not twice, name, f"lists {', '.join(repr(v) for v in twice)} twice; each may appear once")
             check(all(v.strip() for v in values), name, "holds an empty name")
+        both = sorted(set(self.methods) & set(self.diagnostics))
+        check(not both, "diagnostics", f"lists {', '.join(repr(v) for v in both)}, which `methods` lists too; "
+              "a policy is either a compared method or a diagnostic")
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -210,9 +222,9 @@ def _policy_overrides(policy: Any, config: ExperimentConfig, *, file: Path) -> d
         raise ConfigError(f"expected [policy.<method>] tables, got {policy!r}", file=file, field="policy")
     out = {}
     for method, table in policy.items():
-        if method not in config.methods:
+        if method not in (*config.methods, *config.diagnostics):
             raise ConfigError(f"sets method {method!r}, which this experiment does not run; it runs: "
-                              f"{', '.join(config.methods)}", file=file, field=f"policy.{method}")
+                              f"{', '.join((*config.methods, *config.diagnostics))}", file=file, field=f"policy.{method}")
         if not isinstance(table, Mapping):
             raise ConfigError(f"expected a table of {method}'s policy fields, got {table!r}", file=file,
                               field=f"policy.{method}")
@@ -242,6 +254,8 @@ class ResolvedNames:
     methods: tuple[str, ...]
     #: Population, object and method paths resolved from the experiment file's folder.
     located: dict[str, str] = field(default_factory=dict)
+    #: Diagnostic policies (names as written), run beside the methods.
+    diagnostics: tuple[str, ...] = ()
 
     def at(self, name: str) -> str:
         return self.located.get(name, name)
@@ -255,7 +269,8 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
     from handover_sim.policy import load_policy
 
     file = config.source
-    located = {name: locate(name, file) for name in (config.population, *config.objects, *config.methods)}
+    located = {name: locate(name, file)
+               for name in (config.population, *config.objects, *config.methods, *config.diagnostics)}
     try:
         people = load_participants(located[config.population])
     except ConfigError as err:
@@ -272,20 +287,24 @@ def resolve_names(config: ExperimentConfig) -> ResolvedNames:
             specs.append(get_object(located.get(name, name)))
         except ConfigError as err:
             raise ConfigError(str(err), file=file, field="objects") from None
-    for method in config.methods:
-        try:
-            load_policy(located[method], config.policy.get(method), override_file=file,
-                        override_prefix=f"policy.{method}")
-        except ConfigError as err:
-            if (err.field or "").startswith("policy."):
-                raise
-            raise ConfigError(str(err), file=file, field="methods") from None
+    for key in ("methods", "diagnostics"):
+        for method in getattr(config, key):
+            try:
+                policy = load_policy(located[method], config.policy.get(method), override_file=file,
+                                     override_prefix=f"policy.{method}")
+            except ConfigError as err:
+                if (err.field or "").startswith("policy."):
+                    raise
+                raise ConfigError(str(err), file=file, field=key) from None
+            if key == "methods" and policy.uses_ground_truth:
+                raise ConfigError(f"{method!r} reads the ground truth (a diagnostic, not a compared method); "
+                                  "list it under `diagnostics`", file=file, field="methods")
     if config.behaviour is not None and config.behaviour not in OVERRIDES:
         raise ConfigError(f"unknown behaviour '{config.behaviour}'; known: {', '.join(OVERRIDES)}",
                           file=file, field="behaviour")
     check_start_pose(config.trial.start_pose, {(o.grasp.approach, o.grasp.yaw_deg) for o in specs}, file=file)
     return ResolvedNames(participants, objects, config.methods,
-                         located={k: v for k, v in located.items() if k != v})
+                         located={k: v for k, v in located.items() if k != v}, diagnostics=config.diagnostics)
 
 
 def check_start_pose(box: StartPoseRange, grasps: set[tuple[str, float]], *, file: str | None = None) -> None:

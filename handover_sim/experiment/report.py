@@ -1,7 +1,8 @@
 """The report of a run, built from its trial table (`trials/`) alone (a separate step from
 running): the run's non-default settings, per-method success rates with 95 %
 confidence intervals across participants (t interval over per-participant rates, as
-the paper's figure), for each pair of methods the paired difference in success rate
+the paper's figure), diagnostics (the oracle) apart from the compared methods with the
+headroom they measure (`headroom.py`), for each pair of methods the paired difference in success rate
 (95 % t interval over per-participant differences) and an exact McNemar test on the
 discordant participant × object trials, outcome counts, handover times, breakdowns by
 object, weight class and behaviour, and the failures.
@@ -19,6 +20,7 @@ import pandas as pd
 from scipy import stats
 
 from handover_sim.errors import ConfigError, HandoverSimError
+from handover_sim.experiment.headroom import diagnostic_methods, headroom, headroom_lines
 from handover_sim.experiment.store import RunFolder
 
 OUTCOMES = ("success", "premature_release", "no_release", "sim_error")
@@ -103,37 +105,45 @@ def summarise(table: pd.DataFrame) -> dict[str, Any]:
     if not len(table):
         raise ConfigError("no trials in the results table yet")
     valid = table[table["outcome"] != "sim_error"]
-    methods: dict[str, Any] = {}
-    for method in _method_order(table):
-        rows = table[table["method"] == method]
-        ok = valid[valid["method"] == method]
-        per_participant = ok.groupby("participant")["outcome"].apply(lambda s: float((s == "success").mean()))
-        lo, hi = t_interval(per_participant.to_numpy())
-        # Handover time: first human contact → release decision, for releases after a contact.
-        times = ok["handover_time_s"].dropna().to_numpy(dtype=float)
-        methods[method] = {
-            "n": int(len(ok)),
-            "success_rate": float((ok["outcome"] == "success").mean()) if len(ok) else math.nan,
-            "ci95": [lo, hi],
-            "participants": int(per_participant.size),
-            "per_participant": {k: v for k, v in per_participant.items()},
-            "outcomes": {o: int((rows["outcome"] == o).sum()) for o in OUTCOMES},
-            "handover_time_s": {
-                "median": float(np.median(times)) if len(times) else math.nan,
-                "iqr": [float(np.percentile(times, 25)), float(np.percentile(times, 75))] if len(times) else [math.nan] * 2,
-                "n": int(len(times)),
-            },
-        }
+    diagnostics = diagnostic_methods(table)
+    stats_of = {method: _method_stats(table, valid, method) for method in _method_order(table)}
+    methods = {m: s for m, s in stats_of.items() if m not in diagnostics}
     breakdown = {}
     for key in ("weight_class", "first_behaviour", "object"):
         if key in valid:
             grouped = valid.groupby([key, "method"])["outcome"].apply(lambda s: float((s == "success").mean()))
-            breakdown[key] = {str(k): {m: grouped[(k, m)] for m in methods if (k, m) in grouped}
+            breakdown[key] = {str(k): {m: grouped[(k, m)] for m in stats_of if (k, m) in grouped}
                               for k in sorted(valid[key].astype(str).unique())}
-    paired = paired_comparisons(valid, list(methods)) if "object" in valid else []
+    compared = valid[~valid["method"].isin(diagnostics)]
+    paired = paired_comparisons(compared, list(methods)) if "object" in valid else []
+    rooms = [r for d in diagnostics if (r := headroom(valid, list(methods), d)) is not None]
     return {"trials": int(len(table)), "sim_errors": int((table["outcome"] == "sim_error").sum()),
             "settings": run_settings(table), "methods": methods, "paired": paired, "breakdown": breakdown,
+            "diagnostics": {d: stats_of[d] for d in diagnostics}, "headroom": rooms,
             "failures": _failures(table)}
+
+
+def _method_stats(table: pd.DataFrame, valid: pd.DataFrame, method: str) -> dict[str, Any]:
+    """Success rate with its CI across participants, outcomes and handover times of one method."""
+    rows = table[table["method"] == method]
+    ok = valid[valid["method"] == method]
+    per_participant = ok.groupby("participant")["outcome"].apply(lambda s: float((s == "success").mean()))
+    lo, hi = t_interval(per_participant.to_numpy())
+    # Handover time: first human contact → release decision, for releases after a contact.
+    times = ok["handover_time_s"].dropna().to_numpy(dtype=float)
+    return {
+        "n": int(len(ok)),
+        "success_rate": float((ok["outcome"] == "success").mean()) if len(ok) else math.nan,
+        "ci95": [lo, hi],
+        "participants": int(per_participant.size),
+        "per_participant": {k: v for k, v in per_participant.items()},
+        "outcomes": {o: int((rows["outcome"] == o).sum()) for o in OUTCOMES},
+        "handover_time_s": {
+            "median": float(np.median(times)) if len(times) else math.nan,
+            "iqr": [float(np.percentile(times, 25)), float(np.percentile(times, 75))] if len(times) else [math.nan] * 2,
+            "n": int(len(times)),
+        },
+    }
 
 
 #: Lateral observer force above which a push is called strong in explanations (N).
@@ -185,12 +195,18 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
     lines += _settings_lines(summary)
     lines += ["| method | success | 95 % CI (participants) | n | premature | no release | sim error | "
               "handover time median (IQR) |", "|---|---|---|---|---|---|---|---|"]
-    for name, m in methods.items():
-        o, ht = m["outcomes"], m["handover_time_s"]
-        lines.append(
-            f"| {name} | {_fmt_pct(m['success_rate'])} | {_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])} | "
-            f"{m['n']} | {o['premature_release']} | {o['no_release']} | {o['sim_error']} | "
-            f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f}) |")
+    lines += [_method_row(name, m) for name, m in methods.items()]
+    diagnostics = summary.get("diagnostics") or {}
+    if diagnostics:
+        lines += ["", "## Diagnostics (not compared methods)", "",
+                  "Release rules no robot could run (the oracle lets go at the first step the ground-truth "
+                  "firm-grasp label holds): the best any release rule could do with these draws. Never ranked "
+                  "or compared with the methods.", "",
+                  "| diagnostic | success | 95 % CI (participants) | n | premature | no release | sim error | "
+                  "handover time median (IQR) |", "|---|---|---|---|---|---|---|---|"]
+        lines += [_method_row(name, m) for name, m in diagnostics.items()]
+    for room in summary.get("headroom") or []:
+        lines += headroom_lines(room)
     paired = summary.get("paired") or []
     if paired:
         pairing = summary.get("pairing")
@@ -207,10 +223,11 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
         table = summary["breakdown"].get(key)
         if not table:
             continue
-        lines += ["", f"## Success by {label}", "", "| " + label + " | " + " | ".join(methods) + " |",
-                  "|---" * (len(methods) + 1) + "|"]
+        columns = [*methods, *diagnostics]
+        lines += ["", f"## Success by {label}", "", "| " + label + " | " + " | ".join(
+                  [*methods, *(f"{d} (diagnostic)" for d in diagnostics)]) + " |", "|---" * (len(columns) + 1) + "|"]
         for group, rates in table.items():
-            lines.append(f"| {group} | " + " | ".join(_fmt_pct(rates.get(m, math.nan)) for m in methods) + " |")
+            lines.append(f"| {group} | " + " | ".join(_fmt_pct(rates.get(m, math.nan)) for m in columns) + " |")
     failures = summary["failures"]
     if failures:
         lines += ["", "## Failed trials", "", "| trial | outcome | behaviours | first contact s | release s | "
@@ -221,6 +238,13 @@ def markdown(summary: dict[str, Any], *, title: str = "handover_sim report") -> 
                 f"{_num(f.get('first_contact_time_s'))} | {_num(f.get('release_time_s'))} | "
                 f"{_num(f.get('peak_lateral_force_n'))} | {f['explanation']} |")
     return "\n".join(lines) + "\n"
+
+
+def _method_row(name: str, m: dict[str, Any]) -> str:
+    o, ht = m["outcomes"], m["handover_time_s"]
+    return (f"| {name} | {_fmt_pct(m['success_rate'])} | {_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])} | "
+            f"{m['n']} | {o['premature_release']} | {o['no_release']} | {o['sim_error']} | "
+            f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f}) |")
 
 
 def _settings_lines(summary: dict[str, Any]) -> list[str]:

@@ -31,7 +31,7 @@ master_seed = 3
 
 
 def test_paper_plan_is_the_papers_design():
-    specs = plan(load_experiment("paper"))
+    specs = [s for s in plan(load_experiment("paper")) if not s.diagnostic]
     assert len(specs) == 360
     pairs = {(s.participant, s.object) for s in specs}
     per_object = Counter(o for _, o in pairs)
@@ -50,7 +50,7 @@ def test_paper_plan_is_the_papers_design():
 
 
 def test_orders_are_randomised_across_participants():
-    specs = plan(load_experiment("paper"))
+    specs = [s for s in plan(load_experiment("paper")) if not s.diagnostic]
     first_methods = {s.method for s in specs if s.session_order == 0}
     assert len(first_methods) > 1
 
@@ -63,6 +63,53 @@ def test_plan_is_a_function_of_the_master_seed(tmp_path):
     other = _write(tmp_path, open("experiments/paper.toml").read().replace("master_seed = 20251", "master_seed = 1"))
     c = plan(load_experiment(other))
     assert [s.trial_id for s in c] != [s.trial_id for s in a]
+
+
+def _without_diagnostics(tmp_path, text: str):
+    return load_experiment(_write(tmp_path, text.replace('diagnostics = ["oracle"]', ""), name="bare.toml"))
+
+
+def test_diagnostics_change_no_method_trial_and_meet_each_method_trials_draw(tmp_path):
+    paper = open("experiments/paper.toml").read()
+    assert 'diagnostics = ["oracle"]' in paper and 'pairing = "independent"' in paper
+    bare = plan(_without_diagnostics(tmp_path, paper))
+    specs = plan(load_experiment("paper"))
+    methods, oracle = specs[:360], specs[360:]
+    fields = ("trial_id", "participant", "object", "method", "session_order", "plan_index", "seed", "diagnostic")
+    assert [tuple(getattr(s, f) for f in fields) for s in methods] == [tuple(getattr(s, f) for f in fields) for s in bare]
+    # independent pairing: one oracle trial per method trial, under that trial's seed
+    assert len(oracle) == 360 and all(s.diagnostic and s.method == "oracle" for s in oracle)
+    by_id = {s.trial_id: s for s in methods}
+    for s in oracle:
+        cell, paired_with = s.trial_id.split("@")
+        twin = by_id[cell.rsplit("/", 1)[0] + "/" + paired_with]
+        assert (s.seed, s.participant, s.object) == (twin.seed, twin.participant, twin.object)
+    assert [s.plan_index for s in specs] == list(range(720))
+    sessions = Counter((s.participant, s.session_order) for s in specs)
+    assert set(sessions.values()) == {1}  # session positions stay unique, the oracle's after the methods'
+
+
+def test_common_pairing_runs_one_diagnostic_trial_per_cell(tmp_path):
+    two = BASE.replace('methods = ["force_thr"]', 'methods = ["force_thr", "weight_thr"]')
+    specs = plan(load_experiment(_write(tmp_path, two + 'diagnostics = ["oracle"]\npairing = "common"\n')))
+    oracle = [s for s in specs if s.diagnostic]
+    assert sorted(s.trial_id for s in oracle) == ["X01/mug/oracle", "X01/toothbrush/oracle", "X02/mug/oracle",
+                                                  "X02/toothbrush/oracle"]
+    seeds = {(s.participant, s.object): s.seed for s in specs if not s.diagnostic}
+    assert all(s.seed == seeds[(s.participant, s.object)] for s in oracle)
+
+
+@pytest.mark.parametrize("edit, words", [
+    ('methods = ["force_thr", "oracle"]', "reads the ground truth"),
+    ('methods = ["force_thr"]\ndiagnostics = ["force_thr"]', "`methods` lists too"),
+    ('methods = ["force_thr"]\ndiagnostics = ["nope"]', "unknown policy"),
+])
+def test_a_diagnostic_is_not_a_compared_method(tmp_path, edit, words):
+    path = _write(tmp_path, BASE.replace('methods = ["force_thr"]', edit))
+    with pytest.raises(ConfigError, match=words) as err:
+        config = load_experiment(path)
+        resolve_names(config)
+    assert err.value.field in ("methods", "diagnostics")
 
 
 def test_trial_seed_depends_on_identity_only():
