@@ -35,7 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--check", nargs="*", metavar="NAME", default=None,
         help="robot hold check of the named objects (names or paths; none = all): position "
-        "error in mm and angle error in deg at rest and moving ±2 cm at v_max, load vs weight in %%",
+        "error in mm and angle error in deg at rest and moving ±2 cm at v_max, load vs weight in %%; then "
+        "the receiver check: the oracle release with 4 firm-grasping receivers of the population model "
+        "(k of 4 took it, why the others failed); fewer than 2 of 4 fails the object",
+    )  # fmt: skip
+    parser.add_argument(
+        "--no-receivers", action="store_true",
+        help="with --check: the robot hold check only, without the receiver check",
     )  # fmt: skip
     add_ycb_root_option(parser)
     parser.set_defaults(func=_run)
@@ -50,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
         names = args.check or list(catalog)
         for name in names:  # fail on a bad name (or a missing scan) before starting any simulation
             get_object(name, catalog=args.catalog)
-        return _check(names, args.catalog)
+        return _check(names, args.catalog, receivers=not args.no_receivers)
     objects = list(catalog.values())
     if args.export_meshes:
         from handover_sim.objects.geometry import export_visual_mesh
@@ -94,7 +100,8 @@ def _table(objects) -> str:
     return "\n".join(lines)
 
 
-def _check(names: list[str], catalog=None) -> int:
+def _check(names: list[str], catalog=None, *, receivers: bool = True) -> int:
+    from handover_sim.objects import get_object
     from handover_sim.objects.hold_check import HoldCheckResult, run_hold_checks
     header = (
         f"{'name':<22} {'rest mm':>8} {'rest deg':>9} {'moving mm':>10} {'moving deg':>11} {'load/weight %':>14}"
@@ -117,4 +124,21 @@ def _check(names: list[str], catalog=None) -> int:
           f"objects); each object held 5 s at rest and 5 s moving ±2 cm "
           f"vertically at v_max")
     print(f"{len(results) - failed} passed, {failed} failed")
-    return 1 if failed else 0
+    if not receivers:
+        return 1 if failed else 0
+    from handover_sim.experiment.receiver_check import RECEIVERS, ReceiverCheckResult, cached_receiver_check
+
+    print(f"receiver check: the oracle release with {RECEIVERS} firm-grasping receivers of the population model "
+          f"(refused below {ReceiverCheckResult.MIN_TAKEN} of {RECEIVERS})")
+    objects = [get_object(n, catalog=catalog) for n in names]
+    refused = 0
+    for obj, hold in zip(objects, results):
+        if not hold.passed:
+            print(f"{obj.name:<22} skipped (the robot cannot hold it)")
+            continue
+        check = cached_receiver_check(obj, progress=True)
+        verdict = "ok" if check.taken == len(check.trials) else ("WARN" if check.passed else "REFUSED")
+        refused += not check.passed
+        print(f"{obj.name:<22} {verdict}: {check.summary()}", flush=True)
+    print(f"{refused} refused by the receiver check")
+    return 1 if failed or refused else 0

@@ -109,7 +109,7 @@ def test_check_prints_the_results_of_the_hook(monkeypatch, capsys, user_file):
         ]
 
     monkeypatch.setattr(hold_check, "run_hold_checks", fake)
-    assert main(["objects", "--check", "drink_can", str(user_file)]) == 0
+    assert main(["objects", "--check", "drink_can", str(user_file), "--no-receivers"]) == 0
     assert seen == ["drink_can", str(user_file)]
     out = capsys.readouterr().out
     assert "drink_can" in out and "1.25" in out and "99.5" in out and "2 passed, 0 failed" in out
@@ -129,7 +129,7 @@ def test_check_looks_names_up_in_the_given_catalog(monkeypatch, capsys, user_fil
     monkeypatch.setattr(hold_check, "run_hold_checks", fake)
     name = load_catalog(user_file).popitem()[0]
     assert name not in load_catalog()
-    assert main(["objects", "--check", name, "--catalog", str(user_file)]) == 0
+    assert main(["objects", "--check", name, "--catalog", str(user_file), "--no-receivers"]) == 0
     assert seen == [([name], str(user_file))]
     assert "1 passed, 0 failed" in capsys.readouterr().out
 

@@ -291,7 +291,7 @@ def test_missing_or_unreadable_mesh_file_names_the_path(tmp_path):
 def test_cup_passes_the_robot_hold_check(cup, capsys):
     from handover_sim.cli import main
 
-    assert main(["objects", "--check", str(cup[0])]) == 0  # `handover-sim objects --check cup.toml`
+    assert main(["objects", "--check", str(cup[0]), "--no-receivers"]) == 0  # `handover-sim objects --check cup.toml --no-receivers`
     out = capsys.readouterr().out
     assert "1 passed, 0 failed" in out and " ok" in out.splitlines()[2]
 

@@ -1,0 +1,43 @@
+"""Shape families generated through the mesh path (objects/families.py): the committed
+objects/shapes/ are what the generator writes, every family loads as a user's mesh
+object (plausibility: grasp width = the mesh at the TCP), its receiver band lies below
+the pad band, and the robot holds it."""
+
+import filecmp
+
+import pytest
+
+from handover_sim import paths
+from handover_sim.objects import get_object
+from handover_sim.objects.families import DENSITY_KG_M3, FAMILIES, family_mesh, write_families
+from handover_sim.objects.hold_check import hold_check
+
+SHAPES = paths.ROOT / "objects" / "shapes"
+
+
+def test_the_committed_shapes_are_what_the_generator_writes(tmp_path):
+    written = write_families(tmp_path)
+    assert [p.stem for p in written] == [f.name for f in FAMILIES]
+    for family in FAMILIES:
+        for suffix in (".toml", ".obj"):
+            assert filecmp.cmp(tmp_path / f"{family.name}{suffix}", SHAPES / f"{family.name}{suffix}", shallow=False), \
+                f"objects/shapes/{family.name}{suffix} is stale: python -m handover_sim.objects.families objects/shapes"
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=lambda f: f.name)
+def test_each_family_is_a_mesh_object_of_its_size_with_separate_bands(family):
+    obj = get_object(str(SHAPES / f"{family.name}.toml"))
+    assert obj.parts[0].source.file == SHAPES / f"{family.name}.obj"
+    a, b, c = family.half_m
+    assert obj.size_m == pytest.approx((2 * a, 2 * b, 2 * c), abs=2e-4)
+    assert obj.mass_kg == pytest.approx(DENSITY_KG_M3 * family_mesh(family).volume, rel=1e-3)
+    assert obj.grasp.width_m < 2 * a + 1e-4 and obj.grasp.width_m > 0.8 * 2 * a
+    lo, hi = obj.human_grasp.z_min_m, obj.human_grasp.z_max_m
+    assert lo == 0.0 and hi < obj.grasp.z_min_m  # the receiver's band is below the gripper's pads
+
+
+@pytest.mark.parametrize("name", ["sphere_40", "puck_60x25", "potato_60"])
+def test_the_robot_holds_round_flat_and_irregular_families(name):
+    result = hold_check(get_object(str(SHAPES / f"{name}.toml")))
+    assert result.passed, result
+    assert result.moving_position_error_mm < 1.0
