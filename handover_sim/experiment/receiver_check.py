@@ -24,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 from handover_sim import paths
-from handover_sim.errors import ConfigError, HandoverSimError
+from handover_sim.errors import HandoverSimError
 from handover_sim.objects.spec import ObjectSpec
 
 __all__ = ["ReceiverCheckResult", "receiver_check", "cached_receiver_check"]
@@ -164,12 +164,3 @@ def cached_receiver_check(obj: ObjectSpec, *, progress: bool = False) -> Receive
     temporary.replace(cached)
     return result
 
-
-def require_receivers(obj: ObjectSpec) -> ReceiverCheckResult:
-    """Refuse (``ConfigError``) an object almost no receiver can take."""
-    result = cached_receiver_check(obj)
-    if not result.passed:
-        raise ConfigError(f"almost no receiver can take it: {result.summary()} (needs ≥ "
-                          f"{ReceiverCheckResult.MIN_TAKEN} of {len(result.trials)}); see `handover-sim objects --check`",
-                          file=obj.file, entry=obj.name)
-    return result
