@@ -20,6 +20,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--reference", metavar="NAME",
                         help="compare FIRST with a recorded reference: an experiment name (paper, regression) "
                              "or a .csv path")
+    parser.add_argument("--method", action="append", default=None, metavar="NAME",
+                        help="compare only this method's trials (repeatable; default: every trial), e.g. the "
+                             "compared methods of a run that added a diagnostic")
     parser.add_argument("--most", type=int, default=20, metavar="N", help="differing cells to list (default 20)")
     parser.set_defaults(func=_run)
 
@@ -34,9 +37,9 @@ def _run(args: argparse.Namespace) -> int:
         from handover_sim.experiment.reference import compare_to_reference
         from handover_sim.experiment.store import RunFolder
 
-        result = compare_to_reference(RunFolder(args.first).load(), args.reference)
+        result = compare_to_reference(RunFolder(args.first).load(), args.reference, methods=args.method)
     else:
-        result = compare_runs(args.first, args.second)
+        result = compare_runs(args.first, args.second, methods=args.method)
     return print_comparison(result, most=args.most)
 
 

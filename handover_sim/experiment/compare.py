@@ -61,10 +61,18 @@ def compare_tables(first: pd.DataFrame, second: pd.DataFrame) -> Comparison:
     return Comparison(rows=len(common), columns=columns, only_in_one=only, missing_trials=missing, cells=cells)
 
 
-def compare_runs(first: str, second: str) -> Comparison:
+def compare_runs(first: str, second: str, *, methods: list[str] | None = None) -> Comparison:
     """Compare the trial tables of two run folders (protocol or sweep: every point's
-    trials, a shared trial under each point that reads it)."""
-    return compare_tables(_table(first), _table(second))
+    trials, a shared trial under each point that reads it); with `methods`, only those
+    methods' trials (e.g. a run with a diagnostic added against one without)."""
+    return compare_tables(*only_methods([_table(first), _table(second)], methods))
+
+
+def only_methods(tables: list[pd.DataFrame], methods: list[str] | None) -> list[pd.DataFrame]:
+    """The tables' rows of `methods` (all rows without `methods`)."""
+    if not methods:
+        return tables
+    return [t[t["method"].isin(methods)] if "method" in t else t for t in tables]
 
 
 def _table(directory: str) -> pd.DataFrame:

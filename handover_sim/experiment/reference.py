@@ -26,7 +26,7 @@ import pandas as pd
 
 from handover_sim import paths
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.compare import Comparison, compare_tables
+from handover_sim.experiment.compare import Comparison, compare_tables, only_methods
 from handover_sim.experiment.toml_text import dumps
 
 __all__ = ["REFERENCE_COLUMNS", "compare_to_reference", "environment", "load_reference", "lock_differences",
@@ -158,9 +158,11 @@ def _reference_view(table: pd.DataFrame) -> pd.DataFrame:
     return view
 
 
-def compare_to_reference(table: pd.DataFrame, name: str) -> Comparison:
-    """``table`` against the recorded reference ``name``, over `REFERENCE_COLUMNS`."""
-    reference = load_reference(name)
+def compare_to_reference(table: pd.DataFrame, name: str, *, methods: list[str] | None = None) -> Comparison:
+    """``table`` against the recorded reference ``name``, over `REFERENCE_COLUMNS`
+    (with ``methods``, only those methods' trials of both)."""
+    reference, table = only_methods([load_reference(name), table], methods)
+    reference = reference.reset_index(drop=True)
     view = _reference_view(table)
     for column in ("firm", "dropped"):
         reference[column] = reference[column].map(

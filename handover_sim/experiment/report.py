@@ -1,7 +1,8 @@
 """The report of a run, built from its trial table (`trials/`) alone (a separate step from
 running): the run's non-default settings, per-method success rates with 95 %
 confidence intervals across participants (t interval over per-participant rates, as
-the paper's figure), for each pair of methods the paired difference in success rate
+the paper's figure), diagnostics (the oracle) apart from the compared methods with the
+headroom they measure (`headroom.py`), for each pair of methods the paired difference in success rate
 (95 % t interval over per-participant differences) and an exact McNemar test on the
 discordant participant × object trials, outcome counts, handover times, breakdowns by
 object, weight class and behaviour, and the failures.
@@ -20,6 +21,7 @@ from scipy import stats
 
 from handover_sim.errors import ConfigError, HandoverSimError
 from handover_sim.experiment.document import Bullets, Figure, Section, Table, to_markdown, write_html
+from handover_sim.experiment.headroom import diagnostic_methods, headroom, headroom_sections
 from handover_sim.experiment.store import RunFolder
 
 OUTCOMES = ("success", "premature_release", "no_release", "sim_error")
@@ -135,17 +137,24 @@ def summarise(table: pd.DataFrame) -> dict[str, Any]:
     if not len(table):
         raise ConfigError("no trials in the results table yet")
     valid = table[table["outcome"] != "sim_error"]
-    methods = method_summaries(table)
+    # Diagnostics (the oracle) apart from the compared methods: never ranked or paired.
+    diagnostics = diagnostic_methods(table)
+    stats_of = method_summaries(table)
+    methods = {m: s for m, s in stats_of.items() if m not in diagnostics}
     breakdown = {}
     for key in ("weight_class", "first_behaviour", "object"):
         if key in valid:
             grouped = valid.groupby([key, "method"])["outcome"].apply(lambda s: float((s == "success").mean()))
-            breakdown[key] = {str(k): {m: grouped[(k, m)] for m in methods if (k, m) in grouped}
+            breakdown[key] = {str(k): {m: grouped[(k, m)] for m in stats_of if (k, m) in grouped}
                               for k in sorted(valid[key].astype(str).unique())}
-    paired = paired_comparisons(valid, list(methods)) if "object" in valid else []
+    compared = valid[~valid["method"].isin(diagnostics)]
+    paired = paired_comparisons(compared, list(methods)) if "object" in valid else []
+    rooms = [r for d in diagnostics if (r := headroom(valid, list(methods), d)) is not None]
     return {"trials": int(len(table)), "sim_errors": int((table["outcome"] == "sim_error").sum()),
             "settings": run_settings(table), "methods": methods, "paired": paired, "breakdown": breakdown,
+            "diagnostics": {d: stats_of[d] for d in diagnostics}, "headroom": rooms,
             "failures": _failures(table)}
+
 
 
 #: Lateral observer force above which a push is called strong in explanations (N).
@@ -204,16 +213,19 @@ def sections(summary: dict[str, Any], *, title: str = "handover_sim report", run
     methods = summary["methods"]
     intro = (f"{summary['trials']} trials"
              + (f", {summary['sim_errors']} simulation errors (excluded from rates)" if summary["sim_errors"] else ""))
-    rows = []
-    for name, m in methods.items():
-        o, ht = m["outcomes"], m["handover_time_s"]
-        rows.append((name, _fmt_pct(m["success_rate"]), f"{_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])}",
-                     str(m["n"]), str(o["premature_release"]), str(o["no_release"]), str(o["sim_error"]),
-                     f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f})"))
-    overview = Table(columns=("method", "success", "95 % CI (participants)", "n", "premature", "no release",
-                              "sim error", "handover time median (IQR)"), rows=tuple(rows))
+    overview = Table(columns=("method", *_STATS_COLUMNS), rows=tuple(_stats_row(n, m) for n, m in methods.items()))
     out = [Section(title, (intro,), level=1), *_settings_sections(summary),
            Section(None, (overview, Figure(REPORT_PNG, "Success rate per method, 95 % CI across participants")))]
+    diagnostics = summary.get("diagnostics") or {}
+    if diagnostics:
+        out.append(Section("Diagnostics (not compared methods)", (
+            "Release rules no robot could run (the oracle lets go at the first step the ground-truth firm-grasp "
+            "label holds): the best any release rule could do with these draws. Never ranked or compared with "
+            "the methods.",
+            Table(columns=("diagnostic", *_STATS_COLUMNS),
+                  rows=tuple(_stats_row(n, m) for n, m in diagnostics.items())))))
+    for room in summary.get("headroom") or []:
+        out += headroom_sections(room)
     paired = summary.get("paired") or []
     if paired:
         pairing = summary.get("pairing")
@@ -230,9 +242,10 @@ def sections(summary: dict[str, Any], *, title: str = "handover_sim report", run
         table = summary["breakdown"].get(key)
         if not table:
             continue
+        columns = [*methods, *diagnostics]
         out.append(Section(f"Success by {label}", (Table(
-            columns=(label, *methods), heat=True,
-            rows=tuple((group, *(_fmt_pct(rates.get(m, math.nan)) for m in methods)) for group, rates in table.items())),)))
+            columns=(label, *methods, *(f"{d} (diagnostic)" for d in diagnostics)), heat=True,
+            rows=tuple((group, *(_fmt_pct(rates.get(m, math.nan)) for m in columns)) for group, rates in table.items())),)))
     failures = summary["failures"]
     if failures:
         recorded = [f"handover-sim view {run_dir} --web --trial {f['trial_id']}" if f.get("recording") else None
@@ -248,6 +261,17 @@ def sections(summary: dict[str, Any], *, title: str = "handover_sim report", run
                        for f in failures),
             command_column="open in the web viewer", commands=tuple(recorded) if any(recorded) else ()))))
     return out
+
+
+_STATS_COLUMNS = ("success", "95 % CI (participants)", "n", "premature", "no release", "sim error",
+                  "handover time median (IQR)")
+
+
+def _stats_row(name: str, m: dict[str, Any]) -> tuple[str, ...]:
+    o, ht = m["outcomes"], m["handover_time_s"]
+    return (name, _fmt_pct(m["success_rate"]), f"{_fmt_pct(m['ci95'][0])} – {_fmt_pct(m['ci95'][1])}",
+            str(m["n"]), str(o["premature_release"]), str(o["no_release"]), str(o["sim_error"]),
+            f"{ht['median']:.2f} s ({ht['iqr'][0]:.2f}–{ht['iqr'][1]:.2f})")
 
 
 def _settings_sections(summary: dict[str, Any]) -> list[Section]:
