@@ -19,6 +19,8 @@ from handover_sim.errors import HandoverSimError
 COMMANDS: tuple[str, ...] = (
     "protocol",
     "sweep",
+    "dataset",
+    "train",
     "report",
     "compare",
     "trial",

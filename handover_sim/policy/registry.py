@@ -18,9 +18,11 @@ def _builtins() -> dict[str, type[Policy]]:
     from handover_sim.policy.baselines.force_thr import ForceThr
     from handover_sim.policy.baselines.oracle import Oracle
     from handover_sim.policy.baselines.weight_thr import WeightThr
+    from handover_sim.policy.learned import LearnedActive, LearnedPassive
 
     # "oracle" is a diagnostic (it reads the ground truth), not a compared method.
-    return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "oracle": Oracle, "weight_thr": WeightThr}
+    return {"active_sensing": ActiveSensing, "force_thr": ForceThr, "learned_active": LearnedActive,
+            "learned_passive": LearnedPassive, "oracle": Oracle, "weight_thr": WeightThr}
 
 
 _REGISTRY: dict[str, type[Policy]] = _builtins()

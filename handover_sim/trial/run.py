@@ -33,10 +33,11 @@ def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult
     return Trial(job).run(recorder)
 
 
-def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none") -> dict[str, Any]:
-    """Run one trial and return its results-table row; never raises for one bad trial."""
-    recorder = None
-    if recordings_dir is not None and record != "none":
+def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none",
+                  recorder: Recorder | None = None) -> dict[str, Any]:
+    """Run one trial and return its results-table row; never raises for one bad trial.
+    `recorder`: one to attach instead of a rerun recording (the dataset's)."""
+    if recorder is None and recordings_dir is not None and record != "none":
         recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
     try:
         result = run_trial(job, recorder=recorder)

@@ -29,7 +29,7 @@ from handover_sim.policy.baselines.force_thr import ForceThrConfig
 
 
 def test_builtins_registered_explicitly():
-    assert names() == ("active_sensing", "force_thr", "oracle", "weight_thr")
+    assert names() == ("active_sensing", "force_thr", "learned_active", "learned_passive", "oracle", "weight_thr")
     assert (get("active_sensing"), get("force_thr"), get("weight_thr")) == (ActiveSensing, ForceThr, WeightThr)
     assert get("oracle").uses_ground_truth and not any(get(m).uses_ground_truth for m in
                                                         ("active_sensing", "force_thr", "weight_thr"))

@@ -175,18 +175,7 @@ class ActiveSensing(Policy):
             self.model.add(obs.desired_velocity_mps[2], obs.force_n[2])
         if self._firmness_clock.due(t):
             self._state_changed(t)
-            m0, m1, s00, s01, s11 = self.model.mean_cov_floats()
-            self._firmness = is_firm_grasp(
-                (m0, m1),
-                ((s00, s01), (s01, s11)),
-                self._load_n,
-                cfg.controller.max_velocity_mps,
-                cfg.confidence,
-                cfg.firmness_solver,
-                load_fraction=cfg.target_load_fraction,
-                opposing_force_n=cfg.target_opposing_force_n,
-            )
-            if self._firmness.firm:
+            if self.release_check(obs):
                 self._released = True
                 return Action(reference_m=self._target.copy(), release=True)
         if self._planner_clock.due(t):
@@ -204,6 +193,24 @@ class ActiveSensing(Policy):
             else:
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
+
+    def release_check(self, obs: Observation) -> bool:
+        """The release rule, at the firmness rate: the paper's firm-grasp check on the
+        contact model's posterior. A subclass may put another rule here (the learned
+        classifier, or none while collecting data); the probing motion is unchanged."""
+        cfg = self.config
+        m0, m1, s00, s01, s11 = self.model.mean_cov_floats()
+        self._firmness = is_firm_grasp(
+            (m0, m1),
+            ((s00, s01), (s01, s11)),
+            self._load_n,
+            cfg.controller.max_velocity_mps,
+            cfg.confidence,
+            cfg.firmness_solver,
+            load_fraction=cfg.target_load_fraction,
+            opposing_force_n=cfg.target_opposing_force_n,
+        )
+        return self._firmness.firm
 
     def rates_hz(self) -> tuple[float, ...]:
         # Between its clocks' ticks `step` returns the held target and changes nothing.

@@ -1,0 +1,91 @@
+"""learned_passive: the baselines' reach and hold, released by a classifier.
+
+The robot approaches with the shared vision reach, latches its reference at the contact
+onset and holds still, exactly as the threshold baselines (and the ``hold``
+data-collection policy) do; at 50 Hz (the paper's firmness rate) a logistic classifier
+on the recent window of observer force, load and commanded motion
+(`handover_sim.policy.learned.features`) gives the probability that the grasp is firm
+when the fingers open, 0.75 s later; it releases once that reaches the model's
+threshold. It is trained on ``hold`` datasets of training draws only (README,
+"Learned release baselines").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from handover_sim.config import check
+from handover_sim.policy.baselines.threshold import ThresholdPolicy, check_rates
+from handover_sim.policy.interface import RateClock
+from handover_sim.policy.learned.config import load_release_model
+from handover_sim.policy.learned.features import SAMPLE_RATE_HZ, ForceWindow
+from handover_sim.policy.learned.model import ReleaseModel
+from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
+from handover_sim.sensing.observation import Action, Observation
+
+__all__ = ["LearnedPassive", "LearnedPassiveConfig"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearnedPassiveConfig:
+    """Parameters of learned_passive (policies/learned_passive.toml)."""
+
+    #: The trained model (JSON, `handover-sim train`); relative paths are in policies/.
+    model_file: str = "learned_passive_model.json"
+    #: Release when p ≥ this; None: the model file's threshold.
+    release_threshold: float | None = None
+    #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding (as the baselines).
+    contact_threshold_n: float = 0.5
+    #: How the reference holds on contact: "latch" (q at contact onset) or "follow".
+    contact_hold: Literal["latch", "follow"] = "latch"
+    #: Rate of the reach/hold decision (Hz), the baselines' 10 Hz.
+    decision_rate_hz: float = 10.0
+    #: Rate of the classifier's release check (Hz).
+    release_check_rate_hz: float = 50.0
+    #: Robot controller parameters (the gains shared by all methods).
+    controller: ControllerConfig = field(default_factory=pilot_tuned)
+    #: The model read from ``model_file`` (set on construction; jobs carry it).
+    model: ReleaseModel = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
+        check_rates(self)
+        load_release_model(self, self.release_threshold)
+
+
+class LearnedPassive(ThresholdPolicy):
+    """Hold still; release when the classifier's probability reaches the threshold."""
+
+    config_class = LearnedPassiveConfig
+
+    def __init__(self, config: LearnedPassiveConfig | None = None) -> None:
+        super().__init__(config)
+        cfg = self.config
+        self._model = cfg.model
+        self._window = ForceWindow(self._model.window_s, cfg.contact_threshold_n)
+        self._sample = RateClock(SAMPLE_RATE_HZ)
+
+    def reset(self, load_n: float, obs: Observation) -> None:
+        super().reset(load_n, obs)
+        self._window.reset()
+        self._sample.reset()
+
+    def step(self, obs: Observation) -> Action:
+        if not self._released and self._sample.due(obs.time_s):
+            self._window.add(obs.time_s, obs.force_n, obs.desired_velocity_mps[2])
+        return super().step(obs)
+
+    def release_signal(self, obs: Observation) -> float:
+        if not self._window.in_contact:
+            return 0.0
+        return self._model.probability(self._window.features(self._load_n, self._model.feature_set))
+
+    def fires(self, signal: float) -> bool:
+        return signal >= self._model.threshold
+
+    def threshold_n(self) -> float:
+        return self._model.threshold  # a probability, not a force
+
+    def rates_hz(self) -> tuple[float, ...]:
+        return (*super().rates_hz(), SAMPLE_RATE_HZ)
