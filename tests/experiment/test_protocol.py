@@ -32,7 +32,7 @@ master_seed = 3
 
 def test_paper_plan_is_the_papers_design():
     specs = plan(load_experiment("paper"))
-    assert len(specs) == 360
+    assert len(specs) == 600  # the paper's 360 and the two learned baselines' 240
     pairs = {(s.participant, s.object) for s in specs}
     per_object = Counter(o for _, o in pairs)
     per_participant = Counter(p for p, _ in pairs)
@@ -42,11 +42,12 @@ def test_paper_plan_is_the_papers_design():
     for participant in per_participant:
         session = sorted((s for s in specs if s.participant == participant), key=lambda s: s.session_order)
         methods = [s.method for s in session]
-        assert Counter(methods) == {"active_sensing": 10, "force_thr": 10, "weight_thr": 10}
-        blocks = [methods[i * 10] for i in range(3)]
-        assert all(methods[i] == blocks[i // 10] for i in range(30))
-    assert len({s.trial_id for s in specs}) == 360
-    assert [s.plan_index for s in specs] == list(range(360))
+        assert Counter(methods) == {"active_sensing": 10, "force_thr": 10, "weight_thr": 10, "learned_passive": 10,
+                                    "learned_active": 10}
+        blocks = [methods[i * 10] for i in range(5)]
+        assert all(methods[i] == blocks[i // 10] for i in range(50))
+    assert len({s.trial_id for s in specs}) == 600
+    assert [s.plan_index for s in specs] == list(range(600))
 
 
 def test_orders_are_randomised_across_participants():

@@ -58,5 +58,5 @@ def test_reduced_protocol_ranking_and_failure_modes(tmp_path):
 @pytest.mark.slow
 def test_full_paper_protocol(tmp_path):
     table = run_protocol("paper", tmp_path / "run", workers=2, record="none", progress=False)
-    assert len(table) == 360
+    assert len(table) == 600  # the paper's 360 and the learned baselines' 240
     check_result(table, active_min=0.95, baseline_range=(0.55, 0.80), margin=0.20)
