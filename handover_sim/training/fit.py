@@ -31,7 +31,7 @@ from handover_sim.dataset.collect import is_study
 from handover_sim.dataset.folder import fingerprint, load_steps, load_trials
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.store import atomic_write
-from handover_sim.policy.learned.features import FEATURE_SETS
+from handover_sim.policy.learned.features import FEATURE_SETS, SAMPLE_RATE_HZ
 from handover_sim.policy.learned.model import FORMAT, ReleaseModel
 from handover_sim.training.examples import DECISION_RATE_HZ, OPENING_S, STEP_INPUTS, Examples, build_examples
 
@@ -128,6 +128,12 @@ def _train(method: str, data: str | Path, out: str | Path, *, seed: int, progres
     if study:
         raise ConfigError(f"holds trials of the study draw ({study[0]}), the test set: train on training draws only",
                           file=data, field="--data")
+    meta = Path(data) / "dataset.json"
+    rate = json.loads(meta.read_text()).get("definition", {}).get("rate_hz", SAMPLE_RATE_HZ) if meta.is_file() \
+        else SAMPLE_RATE_HZ
+    if rate != SAMPLE_RATE_HZ:
+        raise ConfigError(f"was recorded at {rate:g} Hz; the learned methods' windows are sampled at "
+                          f"{SAMPLE_RATE_HZ:g} Hz: record it with --rate {SAMPLE_RATE_HZ:g}", file=data, field="--data")
     steps = load_steps(data)
     digest = fingerprint(trials, steps)
     mine = trials[trials["method"] == collector]

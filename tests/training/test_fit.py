@@ -94,6 +94,10 @@ def test_the_study_draw_and_a_missing_collector_are_refused(tmp_path):
     assert err.value.field == "--data"
     with pytest.raises(ConfigError, match="'probe'"):
         train("learned_active", _synthetic_dataset(tmp_path / "hold"), tmp_path / "m.json")
+    slow = _synthetic_dataset(tmp_path / "slow")
+    (slow / "dataset.json").write_text(json.dumps({"definition": {"rate_hz": 100.0}}))
+    with pytest.raises(ConfigError, match="--rate 200"):
+        train("learned_passive", slow, tmp_path / "m.json")
 
 
 def test_the_window_a_policy_fills_gives_the_trained_features(tiny):
