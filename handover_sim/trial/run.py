@@ -74,11 +74,12 @@ def _reason(err: BaseException) -> str:
     return f"{type(err).__name__}: {err}"
 
 
-def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none") -> dict[str, Any]:
+def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none",
+                  recorder: Recorder | None = None) -> dict[str, Any]:
     """Run one trial and return its results-table row; never raises for one bad trial
-    (only for an interruption, KeyboardInterrupt)."""
-    recorder = None
-    if recordings_dir is not None and record != "none":
+    (only for an interruption, KeyboardInterrupt). `recorder`: one to attach instead of
+    a rerun recording (the dataset's)."""
+    if recorder is None and recordings_dir is not None and record != "none":
         recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
     try:
         result = run_trial(job, recorder=recorder)

@@ -32,7 +32,7 @@ master_seed = 3
 
 def test_paper_plan_is_the_papers_design():
     specs = [s for s in plan(load_experiment("paper")) if not s.diagnostic]
-    assert len(specs) == 360
+    assert len(specs) == 600  # the paper's 360 and the two learned baselines' 240
     pairs = {(s.participant, s.object) for s in specs}
     per_object = Counter(o for _, o in pairs)
     per_participant = Counter(p for p, _ in pairs)
@@ -42,11 +42,12 @@ def test_paper_plan_is_the_papers_design():
     for participant in per_participant:
         session = sorted((s for s in specs if s.participant == participant), key=lambda s: s.session_order)
         methods = [s.method for s in session]
-        assert Counter(methods) == {"active_sensing": 10, "force_thr": 10, "weight_thr": 10}
-        blocks = [methods[i * 10] for i in range(3)]
-        assert all(methods[i] == blocks[i // 10] for i in range(30))
-    assert len({s.trial_id for s in specs}) == 360
-    assert [s.plan_index for s in specs] == list(range(360))
+        assert Counter(methods) == {"active_sensing": 10, "force_thr": 10, "weight_thr": 10, "learned_passive": 10,
+                                    "learned_active": 10}
+        blocks = [methods[i * 10] for i in range(5)]
+        assert all(methods[i] == blocks[i // 10] for i in range(50))
+    assert len({s.trial_id for s in specs}) == 600
+    assert [s.plan_index for s in specs] == list(range(600))
 
 
 def test_orders_are_randomised_across_participants():
@@ -74,17 +75,17 @@ def test_diagnostics_change_no_method_trial_and_meet_each_method_trials_draw(tmp
     assert 'diagnostics = ["oracle"]' in paper and 'pairing = "independent"' in paper
     bare = plan(_without_diagnostics(tmp_path, paper))
     specs = plan(load_experiment("paper"))
-    methods, oracle = specs[:360], specs[360:]
+    methods, oracle = specs[:600], specs[600:]  # the five methods' 600 trials, then the oracle's
     fields = ("trial_id", "participant", "object", "method", "session_order", "plan_index", "seed", "diagnostic")
     assert [tuple(getattr(s, f) for f in fields) for s in methods] == [tuple(getattr(s, f) for f in fields) for s in bare]
     # independent pairing: one oracle trial per method trial, under that trial's seed
-    assert len(oracle) == 360 and all(s.diagnostic and s.method == "oracle" for s in oracle)
+    assert len(oracle) == 600 and all(s.diagnostic and s.method == "oracle" for s in oracle)
     by_id = {s.trial_id: s for s in methods}
     for s in oracle:
         cell, paired_with = s.trial_id.split("@")
         twin = by_id[cell.rsplit("/", 1)[0] + "/" + paired_with]
         assert (s.seed, s.participant, s.object) == (twin.seed, twin.participant, twin.object)
-    assert [s.plan_index for s in specs] == list(range(720))
+    assert [s.plan_index for s in specs] == list(range(1200))
     sessions = Counter((s.participant, s.session_order) for s in specs)
     assert set(sessions.values()) == {1}  # session positions stay unique, the oracle's after the methods'
 

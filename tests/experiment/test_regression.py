@@ -81,7 +81,7 @@ def test_reduced_protocol_ranking_and_failure_modes(tmp_path):
 @pytest.mark.slow
 def test_full_paper_protocol(tmp_path):
     table = run_protocol("paper", tmp_path / "run", workers=2, record="none", progress=False)
-    # the compared methods' trials and, beside each, the oracle under the same draw
+    # the paper's 360 and the learned baselines' 240, and beside each the oracle under the same draw
     assert len(table) == 1200 and (table["method"] == "oracle").sum() == 600
     check_reference(table, "paper")
     check_result(table, active_min=0.95, baseline_range=(0.55, 0.80), margin=0.20)
