@@ -13,7 +13,8 @@ from handover_sim.physics import steps_per_period
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.sensing.observation import Action, Observation
 
-__all__ = ["GroundTruthNow", "Policy", "PolicyDiagnostics", "RateClock", "contact_detected", "series", "step_period"]
+__all__ = ["GroundTruthNow", "Policy", "PolicyDiagnostics", "RateClock", "SeparablePolicy", "contact_detected", "series",
+           "step_period"]
 
 
 def series(plot: str | None = None, *, record: bool = True) -> dict[str, Any]:
@@ -108,6 +109,46 @@ class Policy(abc.ABC):
     def diagnostics(self) -> PolicyDiagnostics:
         """The latest internal state as a frozen `PolicyDiagnostics` subclass (small, for
         recorders; called each step only while a recorder is attached)."""
+
+
+class SeparablePolicy(Policy):
+    """A policy whose step is its release rule, then its motion: ``judge`` (the
+    components due up to the release rule, and the rule's verdict) then, unless it
+    releases, ``move`` (the components that set r_d). The learning environment
+    (`handover_sim.env`) keeps the motion and puts an agent's decision in place of the
+    verdict; ``step`` is exactly ``judge`` then ``let_go`` or ``move``."""
+
+    def __init__(self, config: Any | None = None) -> None:
+        super().__init__(config)
+        self._released = False
+
+    @property
+    def released(self) -> bool:
+        """Whether the policy has let go (latched)."""
+        return self._released
+
+    @abc.abstractmethod
+    def judge(self, obs: Observation) -> bool:
+        """Run the components due at this step up to the release rule; True: the rule
+        says release now (False where it is not due)."""
+
+    @abc.abstractmethod
+    def move(self, obs: Observation) -> Action:
+        """The rest of this step without a release: the reference r_d."""
+
+    @abc.abstractmethod
+    def hold_target(self) -> np.ndarray:
+        """The reference target r_d the policy holds now (m; the policy's own array)."""
+
+    def let_go(self) -> Action:
+        """Release now (latched), at the held target."""
+        self._released = True
+        return Action(reference_m=self.hold_target().copy(), release=True)
+
+    def step(self, obs: Observation) -> Action:
+        if self._released or self.judge(obs):
+            return self.let_go()
+        return self.move(obs)
 
 
 class RateClock:

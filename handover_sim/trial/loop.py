@@ -8,6 +8,17 @@
         human feels, for its next update]; the outcome watch (`trial.outcome`)
     until the let-go + settle time, the participant's give-up (intervention) or the cap.
 
+The trial is a steppable core, the one loop every driver runs: `start` (setup), then
+`advance` steps the physics to the next decision point (a `DecisionPoint`: the step's
+observation, before the robot's command) and `act` answers it and ends that step, until
+`advance` returns None; `finish` gives the result. One step reads as its named parts:
+`_begin_step` (clock, rig, human) → `_observe` + `_command` at a decision point →
+`_end_step` (physics, what the human feels, `_watch_truth`, `_record`, the checks, the
+end conditions of `OutcomeWatch.ended`) → `_close` at the end. Two drivers:
+`Trial.run` (the protocol's path: the trial's policy stepped at its own step period,
+`step_period`) and `handover_sim.env.ReleaseEnv` (the policy's motion between an
+agent's decisions, `SeparablePolicy`).
+
 Rates: the human senses and re-plans every `[agent] update_rate_hz` (200 Hz; 5 ms holds
 against its ≥ 50 ms time constants, see scenarios/behaviours.toml) and its command holds in
 `data.ctrl` in between; the policy is stepped only where one of its components is due
@@ -26,7 +37,7 @@ from __future__ import annotations
 import math
 import time
 
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import mujoco
 import numpy as np
@@ -46,18 +57,29 @@ from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.trial.frame import GroundTruth, Recorder, RobotFrame, StepFrame, TrialInfo
 from handover_sim.trial.job import TrialJob
-from handover_sim.trial.outcome import OutcomeWatch
+from handover_sim.trial.outcome import LabelWindow, OutcomeWatch
 from handover_sim.trial.result import TrialResult
 
-__all__ = ["CHECK_EVERY", "OBJECT_BODY", "Trial"]
+__all__ = ["CHECK_EVERY", "OBJECT_BODY", "DecisionPoint", "Trial"]
 
 OBJECT_BODY = "object"
 #: How often the state is checked for divergence and MuJoCo warnings (steps).
 CHECK_EVERY = 50
 
 
+class DecisionPoint(NamedTuple):
+    """A step where the trial waits for the robot's command (`Trial.advance`)."""
+
+    #: Step count (1 at the first step) and simulated time (s).
+    step: int
+    time_s: float
+    #: What the robot observes this step (the policy's input).
+    observation: Observation
+
+
 class Trial:
-    """A built trial scene, run by `run`."""
+    """A built trial scene: a core that steps to the next decision point (`advance`) and
+    resumes with an action (`act`); `run` drives it with the trial's policy."""
 
     def __init__(self, job: TrialJob) -> None:
         if not isinstance(job, TrialJob):
@@ -96,6 +118,20 @@ class Trial:
         self.load_n = math.nan
         self.start_tcp = np.full(3, math.nan)
         self._track_labels = False
+        # The core's state between `start` and `finish` (see `advance`).
+        self._recorder: Recorder | None = None
+        self._tick: Callable[[], None] | None = None
+        self._wants: Callable[[int], bool] | None = None
+        self._labels: LabelWindow | None = None
+        self._every = self._period = 1
+        self._wall = 0.0
+        self._steps = self._delivered = 0
+        self._last_behaviour: str | None = None
+        self._events: list[str] = []
+        self._hold: RobotCommand | None = None  # the command once released (the rig holds the arm)
+        self._action: Action | None = None
+        self._observed = self._pending = self._done = False
+        self._felt: HumanSense | None = None
 
     @property
     def labeler(self) -> FirmGraspLabeler:
@@ -140,129 +176,197 @@ class Trial:
         if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             raise SimulationError(f"non-finite state during {where} at t = {self.time_s:.3f} s")
 
-    # ---------------------------------------------------------------------- loop
+    # ------------------------------------------------------------------ the core
     def run(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None) -> TrialResult:
-        """Set up and run the trial. `tick`, if given, is called after every step with
-        nothing (a clock for `handover-sim bench loop`; it builds no frame)."""
-        wall = time.perf_counter()
-        result = self.result
-        self._track_labels = self.policy.uses_ground_truth or self._wants_labels(recorder)
+        """Set up and run the trial with its own policy, stepped at its step period: the
+        plain driver of the core (`start`, then `act` on each `advance`, then `finish`).
+        `tick`, if given, is called after every step with nothing (a clock for
+        `handover-sim bench loop`; it builds no frame)."""
+        self.start(recorder, tick=tick)
+        policy = self.policy
+        truth = policy.uses_ground_truth
+        while (point := self.advance()) is not None:
+            if truth:
+                policy.see_truth(self.truth_now())
+            self.act(policy.step(point.observation))
+        return self.finish()
+
+    def start(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None,
+              period: int | None = None, track_labels: bool = False) -> None:
+        """Set up (start pose, grasp, load) and ready the loop. The core stops at every
+        `period`-th step (default: the policy's step period, `step_period`) and at the
+        first; ``track_labels`` updates the firm-grasp labeler every step from the first
+        contact (as for a ground-truth policy or a recorder with ``wants_labels``), so
+        `firm_now` is exact at every step (it changes no result)."""
+        self._wall = time.perf_counter()
+        self._track_labels = track_labels or self.policy.uses_ground_truth or self._wants_labels(recorder)
+        self._recorder, self._tick = recorder, tick
         try:
             self.setup()
             if recorder:
                 recorder.start(self.info, self._frame(0, None, None, ()))
-            self._loop(recorder, tick)
         except SimulationError as err:
-            result.outcome, result.reason = "sim_error", str(err)
+            self.watch.diverged(err)
+            self._done = True
+            return
+        # The human senses and re-plans every `_every` steps (its update rate, `[agent]
+        # update_rate_hz`); its command is held in `data.ctrl` in between. It acts at a
+        # step's start on what it felt at the end of the step before.
+        self._every = self.agent.c.update_period_steps
+        self._labels = LabelWindow(self.watch, self.rig, self.settings, self.rig.dt, always=self._track_labels)
+        # The policy is asked at the first step and every `period`-th (the periods of its
+        # components, `Policy.rates_hz`), an Observation built only then.
+        self._period = step_period(self.policy, self.rig.dt) if period is None else period
+        self._wants = getattr(recorder, "wants", None) if recorder else None
+        self._felt = self.sense  # what the human felt last: its input at its next update
+
+    def advance(self) -> DecisionPoint | None:
+        """Step the physics to the next decision point (a step where the policy is due:
+        this step's observation, before the robot's command; answer with `act`), or to
+        the trial's end (None; then `finish`)."""
+        if self._pending:
+            raise RuntimeError("Trial.advance: answer the pending decision point with act() first")
+        try:
+            while not self._done:
+                t = self._begin_step()
+                if self._hold is None and (self._steps % self._period == 0 or self._steps == 1):
+                    self._pending = True
+                    return DecisionPoint(self._steps, t, self._observe(t))
+                # The policy holds its last Action (the controller keeps r_d; once released
+                # the rig holds the arm); the camera still sees every step.
+                self.rig.camera.update(t, self.hand.palm_view)
+                self._action, self._observed = None, False
+                self._end_step(t)
+        except SimulationError as err:
+            self._fail(err)
+        return None
+
+    def act(self, action: Action) -> None:
+        """The policy's answer at the pending decision point: command it, end the step."""
+        if not self._pending:
+            raise RuntimeError("Trial.act: no pending decision point (call advance() first)")
+        self._pending = False
+        try:
+            self._command(action)
+            self._end_step(self.time_s)
+        except SimulationError as err:
+            self._fail(err)
+
+    def finish(self) -> TrialResult:
+        """The ended trial's result (and the recorder's last call)."""
+        if not self._done:
+            raise RuntimeError("Trial.finish: the trial has not ended (advance() until it returns None)")
+        result = self.result
         result.behaviours = list(self.agent.sequence)
         result.behaviour_events = list(self.agent.events)
         result.load_n = self.load_n
         result.start_tcp_m = tuple(float(v) for v in self.start_tcp)
         result.sim_time_s = self.time_s
         result.end_time_s = self.time_s
-        result.wall_time_s = time.perf_counter() - wall
-        if recorder:
-            recorder.finish(self.info, result)
+        result.wall_time_s = time.perf_counter() - self._wall
+        if self._recorder:
+            self._recorder.finish(self.info, result)
         return result
 
-    def _loop(self, recorder: Recorder | None, tick: Callable[[], None] | None = None) -> None:
-        rig, hand, agent, data, watch, result = self.rig, self.hand, self.agent, self.data, self.watch, self.result
-        dt = rig.dt
-        settings = self.settings
-        geoms = self.object_geoms
-        # The human senses and re-plans every `every` steps (its update rate, `[agent]
-        # update_rate_hz`); its command is held in `data.ctrl` in between. It acts at a
-        # step's start on what it felt at the end of the step before.
-        every = agent.c.update_period_steps
-        # A policy reading the ground truth (the oracle) or a recorder asking for the
-        # label at every step needs the labeler's window every step from the contact.
-        truth_policy = self.policy.uses_ground_truth
-        labels = _LabelWindow(watch, rig, settings, dt, always=self._track_labels)
-        # The policy is stepped at the first step and every `period`-th (the periods of
-        # its components, `Policy.rates_hz`), building an Observation only then.
-        period = step_period(self.policy, dt)
-        steps = 0
-        last_behaviour = None
-        events: list[str] = []
-        hold: RobotCommand | None = None  # the command once released (the rig holds the arm)
-        sense = self.sense
-        wants = getattr(recorder, "wants", None) if recorder else None
-        delivered = 0
-        action: Action | None = None
-        observed = False
-        while True:
-            steps += 1
-            t = self.time_s = steps * dt
-            rig.begin_step()
-            if (steps - 1) % every == 0:
-                hand.apply(agent.step(t, sense))
-                if recorder and agent.behaviour != last_behaviour:
-                    last_behaviour = agent.behaviour
-                    events.append(f"behaviour:{last_behaviour}")
-            action = None
-            observed = hold is None and (steps % period == 0 or steps == 1)
-            if observed:
-                obs = self.observation = rig.observe(t, hand.palm_view)  # the camera copies what it sees
-                if truth_policy:
-                    self.policy.see_truth(GroundTruthNow(t, watch.first_contact_time_s, self.firm_now()))
-                action = self.policy.step(obs)
-                command = RobotCommand(action.reference_m, action.release)
-                rig.command(command)
-                if action.release:
-                    hold = command
-                    watch.released(t)
-                    if recorder:
-                        events.append("release")
-            else:
-                # The policy holds its last Action (the controller keeps r_d; once
-                # released the rig holds the arm); the camera still sees every step.
-                rig.camera.update(t, hand.palm_view)
-            rig.end_step()
-            if steps % every == 0:
-                # What the human feels now: the agent's input at its next update.
-                sense = self.sense = hand.sense(self.object_id, t, object_geoms=geoms)
-            # Ground truth every step, from the contacts.
-            if watch.touched(t, hand, geoms) and recorder:
-                events.append("first_contact")
-            if watch.open_time_s is None:
-                if watch.first_contact_time_s is not None and labels.needed(t, hold is not None):
-                    # The label at the fingers' opening averages the last 20 ms of
-                    # contacts, touching or not: kept over the steps that can be in it.
-                    watch.labeler.update(data)
-                if hold is None and steps % CHECK_EVERY == 0 and watch.object_lost(data, rig.state.position):
-                    result.reason = "object knocked out of the gripper before any release"
-                    break
-                if hold is not None and rig.let_go(geoms):
-                    watch.let_go(data, t)
-                    if recorder:
-                        events.append("fingers_open")
-            else:
-                watch.drop.update(data, t)
-            if recorder and (events or wants is None or wants(steps)):
-                # Frames only while a recorder listens, at the steps it reads: without one
-                # the loop copies nothing.
-                self._deliver(recorder, steps, action, observed, events)
-                delivered = steps
-            if tick is not None:
-                tick()
+    @property
+    def ended(self) -> bool:
+        return self._done
+
+    # ------------------------------------------------------- one step, in order
+    def _begin_step(self) -> float:
+        """The clock, the rig's step start, the human's update (at its rate)."""
+        steps = self._steps = self._steps + 1
+        t = self.time_s = steps * self.rig.dt
+        self.rig.begin_step()
+        if (steps - 1) % self._every == 0:
+            agent = self.agent
+            self.hand.apply(agent.step(t, self._felt))
+            if self._recorder and agent.behaviour != self._last_behaviour:
+                self._last_behaviour = agent.behaviour
+                self._events.append(f"behaviour:{agent.behaviour}")
+        return t
+
+    def _observe(self, t: float) -> Observation:
+        """What the policy sees now (the camera copies what it sees)."""
+        self._observed = True
+        obs = self.observation = self.rig.observe(t, self.hand.palm_view)
+        return obs
+
+    def _command(self, action: Action) -> None:
+        """The policy's Action to the rig; a release is latched (the rig holds the arm)."""
+        self._action = action
+        command = RobotCommand(action.reference_m, action.release)
+        self.rig.command(command)
+        if action.release:
+            self._hold = command
+            self.watch.released(self.time_s)
+            if self._recorder:
+                self._events.append("release")
+
+    def _end_step(self, t: float) -> None:
+        """Physics, what the human feels, the ground truth, the frame, the checks, the end."""
+        steps = self._steps
+        self.rig.end_step()
+        if steps % self._every == 0:
+            # What the human feels now: the agent's input at its next update.
+            self._felt = self.sense = self.hand.sense(self.object_id, t, object_geoms=self.object_geoms)
+        if self._watch_truth(t, steps):
+            self._record(steps, force=False)
+            if self._tick is not None:
+                self._tick()
             if steps % CHECK_EVERY == 0:
                 self._check("the trial")
-            if watch.settled(t):
-                break
-            if hold is None and agent.intervention:
-                result.intervention = True
-                result.reason = "participant requested intervention (patience exceeded)"
-                break
-            if t >= settings.max_duration_s:
-                if hold is None:  # a release the cap cut short is judged as it stands (`decide`)
-                    result.reason = f"no release within the {settings.max_duration_s:g} s cap"
-                break
-        if recorder and delivered != steps:
-            self._deliver(recorder, steps, action, observed, events)  # the last step, e.g. where the object rests
+            if not self.watch.ended(t, released=self._hold is not None, gave_up=self.agent.intervention):
+                return
+        self._close()
+
+    def _watch_truth(self, t: float, steps: int) -> bool:
+        """The ground truth of this step, from the contacts; False: the trial ended here
+        (the object knocked out of the gripper before any release)."""
+        watch, released = self.watch, self._hold is not None
+        if watch.touched(t, self.hand, self.object_geoms) and self._recorder:
+            self._events.append("first_contact")
+        if watch.open_time_s is None:
+            if watch.first_contact_time_s is not None and self._labels.needed(t, released):
+                # The label at the fingers' opening averages the last 20 ms of contacts,
+                # touching or not: kept over the steps that can be in it.
+                watch.labeler.update(self.data)
+            if not released and steps % CHECK_EVERY == 0 and watch.knocked_out(self.data, self.rig.state.position):
+                return False
+            if released and self.rig.let_go(self.object_geoms):
+                watch.let_go(self.data, t)
+                if self._recorder:
+                    self._events.append("fingers_open")
+        else:
+            watch.drop.update(self.data, t)
+        return True
+
+    def _record(self, steps: int, *, force: bool) -> None:
+        """This step's frame, only while a recorder listens, at the steps it reads
+        (without one the loop copies nothing); ``force``: the last step."""
+        recorder = self._recorder
+        if recorder and (force or self._events or self._wants is None or self._wants(steps)):
+            self._deliver(recorder, steps, self._action, self._observed, self._events)
+            self._delivered = steps
+
+    def _close(self) -> None:
+        """The trial's end: the last frame, the last check, the peaks, the outcome."""
+        self._done = True
+        if self._delivered != self._steps:
+            self._record(self._steps, force=True)  # the last step, e.g. where the object rests
         self._check("the trial")
         # The peaks of f as each step's observation showed it (kept by the rig).
-        watch.peak_n, watch.peak_up_n, watch.peak_down_n, watch.peak_lateral_n = rig.force_peaks()
-        watch.decide(data, t)
+        watch = self.watch
+        watch.peak_n, watch.peak_up_n, watch.peak_down_n, watch.peak_lateral_n = self.rig.force_peaks()
+        watch.decide(self.data, self.time_s)
+
+    def _fail(self, err: SimulationError) -> None:
+        self.watch.diverged(err)
+        self._done, self._pending = True, False
+
+    def truth_now(self) -> GroundTruthNow:
+        """The ground truth a diagnostic policy sees before its step (`Policy.see_truth`)."""
+        return GroundTruthNow(self.time_s, self.watch.first_contact_time_s, self.firm_now())
 
     def firm_now(self) -> bool:
         """The firm-grasp label over the labeler's window as it stands (False before the
@@ -298,21 +402,3 @@ class Trial:
                             watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
                             drop.reason, self.firm_now() if self._track_labels else None)
         return StepFrame(step, self.time_s, self.observation, action, diagnostics, robot, truth, xpos, xquat, events)
-
-
-class _LabelWindow:
-    """Which steps can fall in the firm-grasp label's window (the last `labeler.n` steps
-    before the let-go, or before the cap when the fingers are still to open): from the
-    first contact if the gripper opens sooner than that after a release, else once the
-    fingers open within the window (or the cap is that near). Updating the labeler at
-    more steps changes nothing (it keeps the last n), so the label is the one of an
-    update every step."""
-
-    def __init__(self, watch: OutcomeWatch, rig: RobotRig, settings, dt: float, *, always: bool = False) -> None:
-        self.rig = rig
-        self.margin = watch.labeler.n + 2
-        self.always = always or rig.gripper.release_latency_steps <= self.margin
-        self.cap_s = settings.max_duration_s - self.margin * dt
-
-    def needed(self, t: float, released: bool) -> bool:
-        return self.always or t >= self.cap_s or (released and self.rig.gripper.opens_within(self.margin))

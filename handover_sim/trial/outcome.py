@@ -12,6 +12,12 @@
     success            released, firm at the let-go, not dropped
     premature_release  released otherwise
     no_release         the cap, the participant's give-up, or the object lost
+    sim_error          the simulation diverged (or the trial raised)
+
+The trial ends (`OutcomeWatch.ended`) once the object has settled after the let-go,
+at the participant's give-up before a release, at the cap, when the object is knocked
+out before a release (`knocked_out`) or the simulation diverges (`diverged`); every
+outcome and reason is written here.
 """
 
 from __future__ import annotations
@@ -24,9 +30,10 @@ import numpy as np
 from handover_sim.experiment.protocol import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
+from handover_sim.robot.rig import RobotRig
 from handover_sim.trial.result import TrialResult
 
-__all__ = ["CONTACT_FORCE_N", "OBJECT_LOST_M", "OutcomeWatch"]
+__all__ = ["CONTACT_FORCE_N", "LabelWindow", "OBJECT_LOST_M", "OutcomeWatch", "crashed"]
 
 #: Human contact force on the object that counts as touching it (N).
 CONTACT_FORCE_N = 0.1
@@ -97,6 +104,34 @@ class OutcomeWatch:
         result.firm = bool(firm)
         self.drop.start(data, t)
 
+    def knocked_out(self, data: mujoco.MjData, tcp_m: np.ndarray) -> bool:
+        """Before any release: the object has left the fingers (`object_lost`); ends the trial."""
+        if self.object_lost(data, tcp_m):
+            self.result.reason = "object knocked out of the gripper before any release"
+            return True
+        return False
+
+    def ended(self, t: float, *, released: bool, gave_up: bool) -> bool:
+        """Whether the trial ends after this step: settled after the let-go, the
+        participant's give-up before a release (intervention), or the cap (a release the
+        cap cut short is judged as it stands, `decide`)."""
+        if self.settled(t):
+            return True
+        result = self.result
+        if not released and gave_up:
+            result.intervention = True
+            result.reason = "participant requested intervention (patience exceeded)"
+            return True
+        if t >= self.settings.max_duration_s:
+            if not released:
+                result.reason = f"no release within the {self.settings.max_duration_s:g} s cap"
+            return True
+        return False
+
+    def diverged(self, err: Exception) -> None:
+        """The simulation diverged (`SimulationError`): the trial ends as it stands."""
+        self.result.outcome, self.result.reason = "sim_error", str(err)
+
     def settled(self, t: float) -> bool:
         """After the let-go: the object dropped, or the settle time has passed."""
         return self.open_time_s is not None and (
@@ -120,3 +155,26 @@ class OutcomeWatch:
         result.outcome = "success" if (result.firm and not result.dropped) else "premature_release"
         if result.outcome == "premature_release" and not result.reason:
             result.reason = "released without a firm grasp"
+
+
+def crashed(err: Exception) -> TrialResult:
+    """The result of a trial that raised (one broken trial must not end a batch)."""
+    return TrialResult(outcome="sim_error", reason=f"{type(err).__name__}: {err}")
+
+
+class LabelWindow:
+    """Which steps can fall in the firm-grasp label's window (the last `labeler.n` steps
+    before the let-go, or before the cap when the fingers are still to open): from the
+    first contact if the gripper opens sooner than that after a release, else once the
+    fingers open within the window (or the cap is that near). Updating the labeler at
+    more steps changes nothing (it keeps the last n), so the label is the one of an
+    update every step."""
+
+    def __init__(self, watch: OutcomeWatch, rig: RobotRig, settings: TrialSettings, dt: float, *, always: bool = False) -> None:
+        self.rig = rig
+        self.margin = watch.labeler.n + 2
+        self.always = always or rig.gripper.release_latency_steps <= self.margin
+        self.cap_s = settings.max_duration_s - self.margin * dt
+
+    def needed(self, t: float, released: bool) -> bool:
+        return self.always or t >= self.cap_s or (released and self.rig.gripper.opens_within(self.margin))

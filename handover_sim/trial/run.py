@@ -13,10 +13,11 @@ from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
+from handover_sim.trial.outcome import crashed
 from handover_sim.trial.result import TrialResult
 from handover_sim.viz.recorder import TrialRecorder
 
-__all__ = ["run_trial", "run_trial_row"]
+__all__ = ["run_trial", "run_trial_row", "trial_row"]
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +43,12 @@ def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: 
         result = run_trial(job, recorder=recorder)
     except Exception as err:  # one broken trial must not end a batch; the row says why
         log.exception("trial %s failed", job.trial_id)
-        result = TrialResult(outcome="sim_error", reason=f"{type(err).__name__}: {err}")
+        result = crashed(err)
+    return trial_row(job, result)
+
+
+def trial_row(job: TrialJob, result: TrialResult) -> dict[str, Any]:
+    """The results-table row of a job's result (the protocol's and the environment's)."""
     row = job.spec.to_row() | result.to_row()
     row |= {"weight_class": job.object.weight_class, "object_mass_kg": job.object.mass_kg,
             "versions": _versions_json()}

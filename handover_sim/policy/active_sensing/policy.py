@@ -14,7 +14,7 @@ from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.policy.active_sensing.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.active_sensing.planner import PlanResult, ProbePlanner
-from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, contact_detected, series
+from handover_sim.policy.interface import PolicyDiagnostics, RateClock, SeparablePolicy, contact_detected, series
 from handover_sim.config import check
 from handover_sim.policy.reach import vision_target
 
@@ -111,7 +111,7 @@ class ActiveSensingDiagnostics(PolicyDiagnostics):
     plan: PlanResult | None = None
 
 
-class ActiveSensing(Policy):
+class ActiveSensing(SeparablePolicy):
     """Per 1 kHz step, in this order: contact model (200 Hz) ← (u_z, f_z); firm-grasp check
     (50 Hz) → release; planner (10 Hz) → r_d* while in contact, r_d = p otherwise."""
 
@@ -140,7 +140,6 @@ class ActiveSensing(Policy):
         self._planner_clock = RateClock(cfg.planner_rate_hz)
         self._target = np.zeros(3)
         self._load_n = 0.0
-        self._released = False
         self._in_contact = False
         self._model_contact = False
         self._firmness: FirmnessResult | None = None
@@ -161,11 +160,10 @@ class ActiveSensing(Policy):
         self._plan = None
         self._state_changed(obs.time_s)
 
-    def step(self, obs: Observation) -> Action:
+    def judge(self, obs: Observation) -> bool:
+        """The contact model (200 Hz) ← (u_z, f_z), then the firm-grasp check (50 Hz)."""
         cfg = self.config
         t = obs.time_s
-        if self._released:
-            return Action(reference_m=self._target.copy(), release=True)
         if self._model_clock.due(t):
             self._state_changed(t)
             contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
@@ -186,9 +184,13 @@ class ActiveSensing(Policy):
                 load_fraction=cfg.target_load_fraction,
                 opposing_force_n=cfg.target_opposing_force_n,
             )
-            if self._firmness.firm:
-                self._released = True
-                return Action(reference_m=self._target.copy(), release=True)
+            return self._firmness.firm
+        return False
+
+    def move(self, obs: Observation) -> Action:
+        """The planner (10 Hz): r_d* while in contact, r_d = p otherwise."""
+        cfg = self.config
+        t = obs.time_s
         if self._planner_clock.due(t):
             self._state_changed(t)
             self._in_contact = contact_detected(obs.force_n, cfg.contact_threshold_n)
@@ -204,6 +206,9 @@ class ActiveSensing(Policy):
             else:
                 self._target = vision_target(obs, self._target)
         return Action(reference_m=self._target.copy(), release=False)
+
+    def hold_target(self) -> np.ndarray:
+        return self._target
 
     def rates_hz(self) -> tuple[float, ...]:
         # Between its clocks' ticks `step` returns the held target and changes nothing.

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, series
+from handover_sim.policy.interface import PolicyDiagnostics, RateClock, SeparablePolicy, series
 from handover_sim.config import check
 from handover_sim.physics import steps_per_period
 from handover_sim.robot.closed_loop import CONTROL_DT_S
@@ -44,7 +44,7 @@ def check_rates(cfg: Any) -> None:
               f"got {value}")
 
 
-class ThresholdPolicy(Policy):
+class ThresholdPolicy(SeparablePolicy):
     """Release when a scalar force signal crosses a threshold; reach and hold with
     ``ContactHold`` at ``decision_rate_hz``; check the release at ``release_check_rate_hz``."""
 
@@ -55,7 +55,6 @@ class ThresholdPolicy(Policy):
         self._decide = RateClock(cfg.decision_rate_hz)
         self._check = RateClock(cfg.release_check_rate_hz)
         self._load_n = 0.0
-        self._released = False
         self._signal = float("nan")
         self._time_s = float("nan")
 
@@ -78,12 +77,22 @@ class ThresholdPolicy(Policy):
 
     def step(self, obs: Observation) -> Action:
         self._time_s = obs.time_s
-        if not self._released and self._check.due(obs.time_s):
+        return super().step(obs)
+
+    def judge(self, obs: Observation) -> bool:
+        self._time_s = obs.time_s
+        if self._check.due(obs.time_s):
             self._signal = self.release_signal(obs)
-            self._released = self.fires(self._signal)
-        if not self._released and self._decide.due(obs.time_s):
+            return self.fires(self._signal)
+        return False
+
+    def move(self, obs: Observation) -> Action:
+        if self._decide.due(obs.time_s):
             self._hold.update(obs)
-        return Action(reference_m=self._hold.target.copy(), release=self._released)
+        return Action(reference_m=self._hold.target.copy(), release=False)
+
+    def hold_target(self) -> np.ndarray:
+        return self._hold.target
 
     def rates_hz(self) -> tuple[float, ...]:
         # Between its clocks' ticks `step` returns the held target and changes nothing.
