@@ -12,6 +12,8 @@ import importlib
 #: Benchmark name → (help, "module:function").
 TARGETS: dict[str, tuple[str, str]] = {
     "loop": ("a whole trial loop vs bare mj_step on the same states", "handover_sim.bench.loop:run"),
+    "env": ("the gymnasium environment vs the plain trial loop on the same trials; decisions per second",
+            "handover_sim.bench.env:run"),
     "robot": ("bare mj_step vs controller + sensing + observer", "handover_sim.bench.robot:run"),
     "policies": ("contact model, firmness (closed form vs cvxpy), planner vs budgets", "handover_sim.bench.policies:run"),
     "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.experiment.runner:bench"),
