@@ -95,3 +95,27 @@ def test_bad_settings_name_the_field():
     env = ReleaseEnv(objects=OBJECTS)
     with pytest.raises(ConfigError, match="options.trial"):
         env.reset(options={"trial": "nobody/nothing/none"})
+
+
+def test_the_probe_variant_sets_the_vertical_reference_in_contact():
+    """ReleaseProbe: at a decision where the robot senses contact (‖f‖ ≥ 0.5 N), r_d =
+    q + δ e_z with the agent's δ; before it, the vision reach (not q + δ)."""
+    env = gym.make("handover_sim/ReleaseProbe-v0", experiment="smoke").unwrapped
+    env.reset(options={"trial": SMOKE_TRIAL})
+    probe = {"release": 0, "probe_m": np.array([-0.015], dtype=np.float32)}
+    reached = 0
+    for _ in range(400):
+        seen = env._point.observation
+        _, _, terminated, _, _ = env.step(probe)
+        assert not terminated
+        offset = env._target - seen.position_m
+        if np.linalg.norm(seen.force_n) < 0.5:
+            reached += 1
+            assert abs(offset[2] + 0.015) > 1e-6 or np.linalg.norm(offset[:2]) > 1e-6
+            continue
+        assert offset[2] == pytest.approx(-0.015, abs=1e-7)
+        np.testing.assert_allclose(offset[:2], 0.0, atol=1e-12)
+        break
+    else:
+        pytest.fail("the robot never sensed contact within 400 decisions")
+    assert reached > 10  # it reached for the hand first
