@@ -23,7 +23,10 @@ is final: the trial then runs to its outcome within that step.
 active_sensing's firm-grasp check, or force_thr's 1 N threshold checked at the decision
 rate), the ground-truth ``firm_now`` (the trial's firm-grasp label now), the first
 contact time (−1 before it), the behaviour and phase; at the end the outcome, its
-reward class and reason.
+reward class and reason. ``track_labels`` (default True) updates the firm-grasp
+labeler every step from the first contact so that ``firm_now`` is exact at every
+decision (it changes no result; False saves that per-step work, and ``firm_now`` is
+then exact only near the let-go).
 """
 
 from __future__ import annotations
