@@ -19,16 +19,17 @@ import threading
 from pathlib import Path
 from typing import Any, Iterator
 
-from handover_sim.errors import HandoverSimError, TrialTimeout
+from handover_sim.errors import TrialTimeout
 from handover_sim.experiment.store import package_versions
 from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
+from handover_sim.trial.outcome import crash_reason, crashed
 from handover_sim.trial.result import TrialResult
 from handover_sim.viz.recorder import TrialRecorder
 
-__all__ = ["error_row", "run_trial", "run_trial_row", "wall_limit"]
+__all__ = ["error_row", "run_trial", "run_trial_row", "trial_row", "wall_limit"]
 
 log = logging.getLogger(__name__)
 
@@ -66,14 +67,6 @@ def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult
         return Trial(job).run(recorder)
 
 
-def _reason(err: BaseException) -> str:
-    if isinstance(err, (HandoverSimError, TrialTimeout)):
-        return str(err)
-    if isinstance(err, SystemExit):
-        return f"the trial's code tried to end its process (SystemExit: {err.code})"
-    return f"{type(err).__name__}: {err}"
-
-
 def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none",
                   recorder: Recorder | None = None) -> dict[str, Any]:
     """Run one trial and return its results-table row; never raises for one bad trial
@@ -84,17 +77,18 @@ def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: 
     try:
         result = run_trial(job, recorder=recorder)
     except (Exception, SystemExit, TrialTimeout) as err:  # one broken trial must not end a batch
-        log.error("trial %s failed: %s", job.trial_id, _reason(err), exc_info=not isinstance(err, TrialTimeout))
-        result = TrialResult(outcome="sim_error", reason=_reason(err))
-    return _row(job, result)
+        log.error("trial %s failed: %s", job.trial_id, crash_reason(err), exc_info=not isinstance(err, TrialTimeout))
+        result = crashed(err)
+    return trial_row(job, result)
 
 
 def error_row(job: TrialJob, reason: str) -> dict[str, Any]:
     """The row of a trial that gave no result (e.g. its process died): `sim_error`, `reason`."""
-    return _row(job, TrialResult(outcome="sim_error", reason=reason))
+    return trial_row(job, TrialResult(outcome="sim_error", reason=reason))
 
 
-def _row(job: TrialJob, result: TrialResult) -> dict[str, Any]:
+def trial_row(job: TrialJob, result: TrialResult) -> dict[str, Any]:
+    """The results-table row of a job's result (the protocol's and the environment's)."""
     row = job.spec.to_row() | result.to_row()
     row |= {"weight_class": job.object.weight_class, "object_mass_kg": job.object.mass_kg,
             "versions": _versions_json()}
