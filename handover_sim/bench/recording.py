@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.trial.loop import Trial
 from handover_sim.viz.recorder import TrialRecorder
 

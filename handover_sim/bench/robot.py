@@ -17,9 +17,9 @@ import mujoco
 import numpy as np
 
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSpec
-from handover_sim.robot.checks import payload_rig
-from handover_sim.robot.rig import RobotRig
+from handover_sim.trial.spec import TrialSpec
+from handover_sim.rig.checks import payload_rig
+from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.sensing.config import SensingConfig
 from handover_sim.trial.loop import Trial
 

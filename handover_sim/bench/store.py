@@ -22,8 +22,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from handover_sim.experiment.protocol import TrialSpec
-from handover_sim.experiment.store import FLUSH_ROWS, RunFolder, package_versions
+from handover_sim.trial.spec import TrialSpec
+from handover_sim.experiment.store import FLUSH_ROWS, RunFolder
+from handover_sim.versions import package_versions
 from handover_sim.trial.result import TrialResult
 
 SMALL, LARGE = 100, 20_000

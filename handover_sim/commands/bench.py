@@ -17,7 +17,7 @@ TARGETS: dict[str, tuple[str, str]] = {
     "protocol": ("a whole experiment's wall time and real-time factor per trial", "handover_sim.experiment.runner:bench"),
     "store": ("per-trial append cost of the trial table with 100 vs 20,000 trials stored",
               "handover_sim.bench.store:run"),
-    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.viz.recording:bench"),
+    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.bench.recording:run"),
 }
 
 

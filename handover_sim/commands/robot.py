@@ -31,7 +31,7 @@ def _run(args: argparse.Namespace) -> int:
         from handover_sim.bench import robot as robot_bench
 
         return robot_bench.run(args)
-    from handover_sim.robot import checks as robot_check
+    from handover_sim.rig import checks as robot_check
 
     results = robot_check.run_all()
     for result in results:

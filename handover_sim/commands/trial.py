@@ -75,7 +75,8 @@ def trial_settings(items: list[str], method: str, max_duration_s: float | None):
     an error names the ``--set KEY`` it came from."""
     from handover_sim.config import build_config
     from handover_sim.experiment.overrides import apply_overrides, parse_set
-    from handover_sim.experiment.protocol import TrialSettings, at_override
+    from handover_sim.experiment.protocol import at_override
+    from handover_sim.trial.spec import TrialSettings
     from handover_sim.policy.loading import load_policy_config
     from handover_sim.robot.settings import RobotSettings
     from handover_sim.sensing.config import sensing_from_table
@@ -110,7 +111,7 @@ def trial_settings(items: list[str], method: str, max_duration_s: float | None):
 def _run(args: argparse.Namespace) -> int:
     from handover_sim.experiment.plan import resolve_job
     from handover_sim.objects.hold_check import require_hold
-    from handover_sim.experiment.protocol import TrialSpec
+    from handover_sim.trial.spec import TrialSpec
     from handover_sim.trial.fingerprint import settings_of
     from handover_sim.human.behaviours import OVERRIDES
     from handover_sim.objects import get_object

@@ -26,7 +26,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from handover_sim.errors import ConfigError
-from handover_sim.experiment.protocol import ExperimentConfig, ResolvedNames, TrialSpec, resolve_names
+from handover_sim.experiment.protocol import ExperimentConfig, ResolvedNames, resolve_names
+from handover_sim.trial.spec import TrialSpec
 from handover_sim.human.behaviours import BehaviourLibrary, load_behaviours
 from handover_sim.human.profile import ParticipantProfile, load_participants, participants_file
 from handover_sim.objects.spec import ObjectSpec

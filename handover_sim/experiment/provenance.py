@@ -1,34 +1,21 @@
-"""Where a run's rows come from: the package versions and the checkout's revision stored
-with every run, and the lock that keeps a second process from writing the same run
+"""Where a run's rows come from: the package versions (`handover_sim.versions`, re-exported)
+and the checkout's revision stored with every run, and the lock that keeps a second process from writing the same run
 folder (`handover_sim.experiment.store.RunFolder.begin` takes it).
 """
 
 from __future__ import annotations
 
 import os
-import platform
 import socket
 import subprocess
-from importlib import metadata
 from pathlib import Path
 from typing import IO
 
 from handover_sim import paths
 from handover_sim.errors import ConfigError
+from handover_sim.versions import TRACKED_PACKAGES, package_versions
 
 __all__ = ["TRACKED_PACKAGES", "git_revision", "hold_writer_lock", "package_versions"]
-
-#: Packages whose versions are stored with every run (and every trial row).
-TRACKED_PACKAGES = ("handover-sim", "mujoco", "numpy", "scipy", "cvxpy", "clarabel", "trimesh", "dm-control")
-
-def package_versions() -> dict[str, str]:
-    versions = {"python": platform.python_version()}
-    for name in TRACKED_PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
 
 
 def git_revision() -> str:

@@ -23,6 +23,7 @@ from handover_sim.objects.hold_check import check_user_objects
 from handover_sim.trial.fingerprint import describe_mismatch, job_fingerprints
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.run import run_trial_row
+from handover_sim.viz.recorder import TrialRecorder
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +33,10 @@ RecordMode = Literal["failed", "all", "none"]
 def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
     """One trial in a worker: the job carries all its content (nothing is read here)."""
     job, recordings, record = item
-    return run_trial_row(job, recordings_dir=None if recordings is None else Path(recordings), record=record)
+    recorder = None
+    if recordings is not None and record != "none":
+        recorder = TrialRecorder(Path(recordings), keep="all" if record == "all" else "failed")
+    return run_trial_row(job, recorder=recorder)
 
 
 def planned_fingerprints(jobs: list[TrialJob]) -> dict[str, tuple[str, Any]]:

@@ -51,7 +51,8 @@ from handover_sim.config import read_toml
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.overrides import apply_overrides
 from handover_sim.experiment.plan import plan
-from handover_sim.experiment.protocol import ExperimentConfig, TrialSpec, experiment_path, resolve_names
+from handover_sim.experiment.protocol import ExperimentConfig, experiment_path, resolve_names
+from handover_sim.trial.spec import TrialSpec
 from handover_sim.experiment.protocol import experiment_from_table as table_experiment
 from handover_sim.experiment.sweep_cohort import check_unchanged, draw_cohort
 from handover_sim.experiment.toml_text import dumps

@@ -19,7 +19,7 @@ import numpy as np
 from handover_sim.errors import ModelError
 from handover_sim.human.hand_model import ARM_ACTUATORS, GEOM_PARTS, PAD_ACTUATORS, PREFIX, Part
 from handover_sim.human.sense import HandCommand, HumanSense
-from handover_sim.robot import kernels
+from handover_sim.human import kernels
 
 
 #: Hand parts in the order of `ContactArrays.part` codes.

@@ -36,7 +36,7 @@ import mujoco
 import numpy as np
 
 from handover_sim.human.hand import HumanHand
-from handover_sim.robot import kernels
+from handover_sim.human import kernels
 from handover_sim.physics import GRAVITY_M_PER_S2
 
 #: Largest angle between the thumb's push and the reversed fingers' push (deg).

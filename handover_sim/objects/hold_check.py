@@ -27,7 +27,7 @@ from handover_sim.objects.catalog import is_catalogue_object
 from handover_sim.objects.spec import ObjectSpec
 from handover_sim.objects.ycb import get_object, load_catalog  # with YCB scans where a root is in force
 from handover_sim.objects.mjcf import add_object_body
-from handover_sim.robot.rig import RobotRig
+from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.robot.model import GRAVITY
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import StartPoseRange, solve_posture

@@ -10,7 +10,7 @@ __all__ = ["RobotCommand"]
 
 
 class RobotCommand(NamedTuple):
-    """One step's command to the rig (see `handover_sim.robot.rig.RobotRig.command`).
+    """One step's command to the rig (see `handover_sim.rig.robot_rig.RobotRig.command`).
 
     ``reference_m`` is the desired reference r_d (world, m) before the rig's reach limits;
     ``release`` opens the gripper (latched by the rig: from then on the arm holds still

@@ -1,5 +1,5 @@
 """The compliant Cartesian controller (DESIGN §2; paper eqs. (reference-dynamics),
-(velocity-dynamics), (robot-dynamics)) and the Franka Hand's grasp/release commands.
+(velocity-dynamics), (robot-dynamics)); the Franka Hand is `handover_sim.robot.gripper`.
 
 Per 1 kHz step:
     r   ← r + dt·α(r_d − r)                       reference low-pass filter
@@ -16,21 +16,37 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
-from handover_sim.robot import fused
+from handover_sim.numba_ext import kernel
 from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.robot.dynamics import fold_gains
-from handover_sim.robot.fused import (GRIP_COMMAND, GRIP_GOAL, GRIP_OPEN_IN, GRIP_OPEN_M, GRIP_SIZE, GRIP_STEP,
-                                      gripper_step)
-from handover_sim.robot.model import FINGER_OPEN_M, ArmState, RobotIndex
+from handover_sim.robot.model import ArmState, RobotIndex
+
+__all__ = ["CartesianController", "ControllerArrays", "control_step", "rotation_error"]
 
 
-def clip_velocity(u_raw: np.ndarray, v_max: float) -> np.ndarray:
-    """Paper eq. (velocity-dynamics): scale u_raw down to norm v_max if it exceeds it."""
-    norm = math.sqrt(float(u_raw @ u_raw))
-    return u_raw if norm <= v_max else u_raw * (v_max / norm)
+@dataclass(frozen=True, eq=False)
+class ControllerArrays:
+    """The controller's state as `control_step` reads and writes it, allocated once by
+    the controller and never rebound (the rig's compiled step holds their addresses;
+    write into them, ``a[:] = …``)."""
+
+    #: Desired reference r_d, filtered reference r (world, m), desired velocity u (m/s).
+    target: np.ndarray
+    reference: np.ndarray
+    desired_velocity: np.ndarray
+    #: The held TCP orientation (world, 3×3).
+    orientation: np.ndarray
+    #: The folded torque law τ = W z + c + b: W (7×20), c (7), z (20, the step's input).
+    w: np.ndarray
+    c: np.ndarray
+    z: np.ndarray
+    #: The per-step scalars: filter gain dt·α, k, v_max, D, ω_n².
+    gains: np.ndarray
 
 
 class CartesianController:
@@ -57,28 +73,45 @@ class CartesianController:
         self._kp_rot = w * w
         self._kd_rot = 2.0 * config.orientation_damping_ratio * w
         self._gain_diag = np.array([self.damping] * 3 + [self._kd_rot] * 3)
-        #: The per-step scalars of `fused.control_step`, as the fused rig step reads them.
-        self._gains = np.array([self._filter, self.k, self.v_max, self.damping, self._kp_rot])
+        self._arrays = ControllerArrays(
+            target=np.zeros(3), reference=np.zeros(3), desired_velocity=np.zeros(3), orientation=np.eye(3),
+            w=np.zeros((7, 20)), c=np.zeros(7), z=np.zeros(20),
+            gains=np.array([self._filter, self.k, self.v_max, self.damping, self._kp_rot]))
         self._kn = config.nullspace_stiffness_nm_per_rad
         self._dn = config.nullspace_damping_nms_per_rad
-        #: Filtered reference r, desired reference r_d, desired velocity u (world, m, m/s).
-        self.reference = np.zeros(3)
-        self.target = np.zeros(3)
-        self.desired_velocity = np.zeros(3)
-        self.orientation = np.eye(3)
         self.posture = np.zeros(7)
         #: Object load L (N) added to gravity compensation at the TCP.
         self.load_n = 0.0
-        self._z = np.zeros(20)
-        self._w = np.zeros((7, 20))
-        self._c = np.zeros(7)
-        self._version = -1
-        dofs = slice(int(index.dof[0]), int(index.dof[0]) + 7)
-        self._bias = data.qfrc_bias[dofs]
+        #: The `ArmState.dynamics_version` W and c were folded for (−1: fold before the next step).
+        self.folded_version = -1
         actuators = index.actuators
         if not np.array_equal(actuators, np.arange(actuators[0], actuators[0] + 7)):
             raise ValueError("the arm's torque actuators must be contiguous")
-        self._ctrl = data.ctrl[int(actuators[0]):int(actuators[0]) + 7]
+
+    @property
+    def arrays(self) -> ControllerArrays:
+        """What the compiled step reads (read-only: the arrays are fixed, their contents not)."""
+        return self._arrays
+
+    @property
+    def target(self) -> np.ndarray:
+        """Desired reference r_d (world, m)."""
+        return self._arrays.target
+
+    @property
+    def reference(self) -> np.ndarray:
+        """Filtered reference r (world, m)."""
+        return self._arrays.reference
+
+    @property
+    def desired_velocity(self) -> np.ndarray:
+        """Desired velocity u (world, m/s)."""
+        return self._arrays.desired_velocity
+
+    @property
+    def orientation(self) -> np.ndarray:
+        """The held TCP orientation (world, 3×3)."""
+        return self._arrays.orientation
 
     def reset(self, state: ArmState, *, load_n: float = 0.0) -> None:
         """Hold the current pose: r = r_d = q, orientation and posture as they are now."""
@@ -92,147 +125,102 @@ class CartesianController:
     def set_load(self, load_n: float) -> None:
         """The object load L (N) to compensate at the TCP."""
         self.load_n = float(load_n)
-        self._version = -1
+        self.folded_version = -1
 
     def set_target(self, reference_m: np.ndarray) -> None:
         """Set the desired reference position r_d (m, world)."""
         self.target[:] = reference_m
 
-    def _fold_gains(self, state: ArmState) -> None:
+    def fold_gains(self, state: ArmState) -> None:
+        """Fold W and c for the arm's current dynamics (when `folded_version` is not
+        ``state.dynamics_version``; the rig's step does it before the torques)."""
+        arrays = self._arrays
         fold_gains(state.jacobian, state.lambda6, state.nullspace, self.posture, self._gain_diag, self._kn, self._dn,
-                   self.load_n, self._w, self._c)
-        self._version = state.dynamics_version
-
-    def apply(self, state: ArmState) -> None:
-        """Advance the reference filter one step and write the 7 joint torques (N·m)
-        into ``data.ctrl`` (the arithmetic is `fused.control_step`)."""
-        if self._version != state.dynamics_version:
-            self._fold_gains(state)
-        fused.control_step(
-            self.target, self.reference, self.desired_velocity, state.position, self.orientation,
-            state.rotation, state.qpos, state.qvel, self._w, self._c, self._bias, self._z, self._ctrl,
-            self._filter, self.k, self.v_max, self.damping, self._kp_rot,
-        )
+                   self.load_n, arrays.w, arrays.c)
+        self.folded_version = state.dynamics_version
 
 
-#: The Franka Hand's release command latency (s): see `Gripper` for the measurements
-#: behind it. An experiment file's `[robot] gripper_latency_s` (RobotSettings) sets it.
-GRIPPER_LATENCY_S = 0.75
+# ------------------------------------------------------------------ the per-step law, compiled
+@kernel
+def _mat2quat(m: np.ndarray, q: np.ndarray) -> None:
+    """Unit quaternion (w, x, y, z) of a 3×3 rotation matrix (MuJoCo's mju_mat2Quat)."""
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        q[0] = 0.5 * math.sqrt(1.0 + trace)
+        q[1] = 0.25 * (m[2, 1] - m[1, 2]) / q[0]
+        q[2] = 0.25 * (m[0, 2] - m[2, 0]) / q[0]
+        q[3] = 0.25 * (m[1, 0] - m[0, 1]) / q[0]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        q[1] = 0.5 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q[0] = 0.25 * (m[2, 1] - m[1, 2]) / q[1]
+        q[2] = 0.25 * (m[0, 1] + m[1, 0]) / q[1]
+        q[3] = 0.25 * (m[0, 2] + m[2, 0]) / q[1]
+    elif m[1, 1] > m[2, 2]:
+        q[2] = 0.5 * math.sqrt(1.0 - m[0, 0] + m[1, 1] - m[2, 2])
+        q[0] = 0.25 * (m[0, 2] - m[2, 0]) / q[2]
+        q[1] = 0.25 * (m[0, 1] + m[1, 0]) / q[2]
+        q[3] = 0.25 * (m[1, 2] + m[2, 1]) / q[2]
+    else:
+        q[3] = 0.5 * math.sqrt(1.0 - m[0, 0] - m[1, 1] + m[2, 2])
+        q[0] = 0.25 * (m[1, 0] - m[0, 1]) / q[3]
+        q[1] = 0.25 * (m[0, 2] + m[2, 0]) / q[3]
+        q[2] = 0.25 * (m[1, 2] + m[2, 1]) / q[3]
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for i in range(4):
+        q[i] /= norm
 
 
-class Gripper:
-    """Franka Hand commands: close at constant speed until the 70 N force limit
-    holds the object, open at constant speed.
+@kernel
+def rotation_error(target: np.ndarray, current: np.ndarray, out: np.ndarray) -> None:
+    """Rotation vector (world) of R_d Rᵀ: the rotation taking `current` to `target`
+    (as MuJoCo's mju_mulMatMatT → mju_mat2Quat → mju_quat2Vel with dt = 1)."""
+    rel = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            rel[i, j] = target[i, 0] * current[j, 0] + target[i, 1] * current[j, 1] + target[i, 2] * current[j, 2]
+    q = np.empty(4)
+    _mat2quat(rel, q)
+    sin_half = math.sqrt(q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if sin_half < 1e-15:
+        out[0] = out[1] = out[2] = 0.0
+        return
+    angle = 2.0 * math.atan2(sin_half, q[0])
+    if angle > math.pi:
+        angle -= 2.0 * math.pi
+    for i in range(3):
+        out[i] = q[i + 1] / sin_half * angle
 
-    The servo target (half-opening per finger) moves at `speed_mps`. A release takes
-    effect `release_latency_s` after it is commanded: the Franka Hand is driven through
-    its own non-real-time command interface, and users measure 0.5–1 s from a move or
-    grasp command to the start of the motion (libfranka issues 177 and 226, franky
-    issue 76: `move_async` blocks ~0.5 s, gello issue 54: 0.5–1 s); we take 0.75 s, the
-    middle of that range. (Until session 3 it was 0.5 s, the low end; on the 12-person
-    calibration draw the middle raised force_thr's success on direct grasps, whose
-    grip is still building 0.5 s after the first touch. Pilot-side figures are in the
-    issue 6 closing note.) Then the squeeze stops at once (the target jumps to the fingers'
-    position) and the fingers open to 0.08 m.
-    """
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex, *, speed_mps: float = 0.05,
-                 release_latency_s: float = GRIPPER_LATENCY_S) -> None:
-        if not (math.isfinite(release_latency_s) and release_latency_s >= 0):
-            raise ValueError(f"release_latency_s must be a finite number ≥ 0, got {release_latency_s!r}")
-        self.index = index
-        self.dt = float(model.opt.timestep)
-        self.speed = speed_mps
-        self.release_latency_s = release_latency_s
-        # The state as one vector (`fused.gripper_step` advances it, in the rig's fused
-        # step too): servo target, goal, steps until a pending release (−1: none), the
-        # target's move per step, the open half-opening.
-        self._state = np.zeros(GRIP_SIZE)
-        self._state[GRIP_OPEN_IN] = -1.0
-        self._state[GRIP_STEP] = self.speed * self.dt
-        self._state[GRIP_OPEN_M] = FINGER_OPEN_M
-        self.command = FINGER_OPEN_M
-        self.goal = FINGER_OPEN_M
-        left, right = (int(i) for i in index.finger_qpos)
-        self._left, self._right = slice(left, left + 1), slice(right, right + 1)
-        act = int(index.gripper_actuator)
-        self._act = slice(act, act + 1)
+@kernel
+def control_step(
+    target: np.ndarray, reference: np.ndarray, desired: np.ndarray, position: np.ndarray,
+    orientation: np.ndarray, rotation: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+    w: np.ndarray, c: np.ndarray, bias: np.ndarray, z: np.ndarray, ctrl: np.ndarray,
+    filter_gain: float, k: float, v_max: float, damping: float, kp_rot: float,
+) -> None:
+    """One controller step (see `handover_sim.robot.controller`): reference filter, clipped
+    desired velocity, orientation error, τ = W z + c + b written into `ctrl`."""
+    norm2 = 0.0
+    for i in range(3):
+        reference[i] += filter_gain * (target[i] - reference[i])  # eq. (reference-dynamics)
+        desired[i] = k * (reference[i] - position[i])
+        norm2 += desired[i] * desired[i]
+    if norm2 > v_max * v_max:  # eq. (velocity-dynamics)
+        scale = v_max / math.sqrt(norm2)
+        for i in range(3):
+            desired[i] *= scale
+    error = np.empty(3)
+    rotation_error(orientation, rotation, error)
+    for i in range(3):
+        z[i] = damping * desired[i]
+        z[3 + i] = kp_rot * error[i]
+    for i in range(7):
+        z[6 + i] = qpos[i]
+        z[13 + i] = qvel[i]
+    for i in range(7):
+        total = c[i] + bias[i]
+        for j in range(20):
+            total += w[i, j] * z[j]
+        ctrl[i] = total
 
-    @property
-    def command(self) -> float:
-        """The servo target, half-opening per finger (m)."""
-        return float(self._state[GRIP_COMMAND])
 
-    @command.setter
-    def command(self, value: float) -> None:
-        self._state[GRIP_COMMAND] = value
-
-    @property
-    def goal(self) -> float:
-        """Where the servo target is moving (m): 0 squeezing, FINGER_OPEN_M opening."""
-        return float(self._state[GRIP_GOAL])
-
-    @goal.setter
-    def goal(self, value: float) -> None:
-        self._state[GRIP_GOAL] = value
-
-    @property
-    def _open_in(self) -> int | None:
-        steps = self._state[GRIP_OPEN_IN]
-        return None if steps < 0 else int(steps)
-
-    @_open_in.setter
-    def _open_in(self, steps: int | None) -> None:
-        self._state[GRIP_OPEN_IN] = -1.0 if steps is None else float(steps)
-
-    def set_opening(self, data: mujoco.MjData, opening_m: float) -> None:
-        """Place fingers and servo at an opening (m) instantly, e.g. at scene setup."""
-        half = min(max(opening_m / 2.0, 0.0), FINGER_OPEN_M)
-        data.qpos[self.index.finger_qpos] = half
-        self.command = self.goal = half
-        data.ctrl[self.index.gripper_actuator] = half
-
-    def close(self) -> None:
-        """Squeeze: drive the target to fully closed; the force limit sets the grip."""
-        self.goal = 0.0
-
-    def grasp(self, width_m: float) -> None:
-        """Grasp an object of known width (the Franka grasp action): the servo target
-        jumps 5 mm inside the object, where the 140 N tendon force limit is already
-        reached (kp · 4 mm), so the full grasp force acts from the first step."""
-        self.command = max(width_m / 2.0 - 0.005, 0.0)
-        self.goal = 0.0
-
-    def open(self, data: mujoco.MjData, *, immediately: bool = False) -> None:
-        """Release: after the command latency (or now), stop squeezing and open."""
-        self._open_in = 0 if immediately else round(self.release_latency_s / self.dt)
-        if self._open_in == 0:
-            self._start_opening(data)
-
-    def _start_opening(self, data: mujoco.MjData) -> None:
-        self._open_in = None
-        self.command = float(data.qpos[self.index.finger_qpos].mean())
-        self.goal = FINGER_OPEN_M
-
-    @property
-    def is_open(self) -> bool:
-        return self.goal == FINGER_OPEN_M
-
-    @property
-    def release_latency_steps(self) -> int:
-        """Steps from a release command to the fingers starting to open."""
-        return round(self.release_latency_s / self.dt)
-
-    def opens_within(self, steps: int) -> bool:
-        """The fingers started to open, or start within ``steps`` steps (after a release)."""
-        return self._open_in is None or self._open_in <= steps
-
-    @property
-    def release_pending(self) -> bool:
-        """A release was commanded and the fingers have not started to open yet."""
-        return self._state[GRIP_OPEN_IN] >= 0.0
-
-    def apply(self, data: mujoco.MjData) -> None:
-        """One step: a pending release counts down (then the fingers start to open), the
-        servo target moves by at most `speed_mps`·dt towards the goal, into ``data.ctrl``."""
-        gripper_step(self._state, data.qpos[self._left], data.qpos[self._right], data.ctrl[self._act])

@@ -13,14 +13,13 @@ on the machine it runs on). The inverses stay numpy's (LAPACK), and mj_solveM Mu
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from handover_sim.robot.numba_ext import fma
+from handover_sim.numba_ext import fma, kernel
 
 __all__ = ["arm_inertia", "arm_nullspace", "fold_gains", "momentum_map"]
 
 
-@njit(cache=True)
+@kernel
 def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """out = a @ b as OpenBLAS's small dgemm: for each entry, the products in order, each
     added with one rounding (a fused multiply-add) to the running sum."""
@@ -32,30 +31,30 @@ def _mm(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
             out[i, j] = s
 
 
-@njit(cache=True)
+@kernel
 def _mv7(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """out = a @ x for 7 columns, as OpenBLAS's dgemv_t (see `fused.arm_kinematics`)."""
+    """out = a @ x for 7 columns, as OpenBLAS's dgemv_t (see `robot.model.arm_kinematics`)."""
     for r in range(a.shape[0]):
         p0, p1, p2, p3 = a[r, 0] * x[0], a[r, 1] * x[1], a[r, 2] * x[2], a[r, 3] * x[3]
         tail = fma(a[r, 6], x[6], fma(a[r, 4], x[4], a[r, 5] * x[5]))
         out[r] = (0.0 + ((p0 + p2) + (p1 + p3))) + tail
 
 
-@njit(cache=True)
+@kernel
 def _mv3(a: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
     """out = a @ x for 3 columns, as OpenBLAS's dgemv_t (its 3-column tail alone)."""
     for r in range(a.shape[0]):
         out[r] = 0.0 + fma(a[r, 2], x[2], fma(a[r, 0], x[0], a[r, 1] * x[1]))
 
 
-@njit(cache=True)
+@kernel
 def arm_inertia(jac: np.ndarray, minv_rows: np.ndarray, a: np.ndarray) -> None:
     """a = J M⁻¹ Jᵀ (6×6), ``minv_rows`` = (M⁻¹ Jᵀ)ᵀ over the arm dofs (6×7, what
     mj_solveM wrote)."""
     _mm(jac, minv_rows.T, a)
 
 
-@njit(cache=True)
+@kernel
 def arm_nullspace(jac: np.ndarray, minv_rows: np.ndarray, lambda6: np.ndarray, lambda_t: np.ndarray,
                   payload: float, nullspace: np.ndarray) -> None:
     """nullspace = I − Jᵀ (Λ₆ (M⁻¹ Jᵀ)ᵀ) with Λ₆ as inverted, then the payload added to
@@ -71,10 +70,10 @@ def arm_nullspace(jac: np.ndarray, minv_rows: np.ndarray, lambda6: np.ndarray, l
         lambda_t[i, i] += payload
 
 
-@njit(cache=True)
+@kernel
 def fold_gains(jac: np.ndarray, lambda6: np.ndarray, null: np.ndarray, posture: np.ndarray, gain_diag: np.ndarray,
                kn: float, dn: float, load: float, w: np.ndarray, c: np.ndarray) -> None:
-    """`CartesianController._fold_gains`: task = Jᵀ Λ₆, W = [task | −K_n N | −(task G) J −
+    """`CartesianController.fold_gains`: task = Jᵀ Λ₆, W = [task | −K_n N | −(task G) J −
     D_n N], c = K_n N q₀ + L J_z."""
     task, scaled, coupled, npost = np.empty((7, 6)), np.empty((7, 6)), np.empty((7, 7)), np.empty(7)
     _mm(jac.T, lambda6, task)
@@ -92,10 +91,10 @@ def fold_gains(jac: np.ndarray, lambda6: np.ndarray, null: np.ndarray, posture: 
         c[i] = kn * npost[i] + load * jac[2, i]
 
 
-@njit(cache=True)
+@kernel
 def momentum_map(rotation: np.ndarray, com_offset: np.ndarray, jac: np.ndarray, mass: float, gripper_mass: float,
                  skew: np.ndarray, out: np.ndarray) -> None:
-    """`MomentumObserver._refresh_map`: P = m J_p − m_g [R c]× J_r."""
+    """`MomentumObserver.refresh_map`: P = m J_p − m_g [R c]× J_r."""
     rc = np.empty(3)
     _mv3(rotation, com_offset, rc)
     cx, cy, cz = rc[0], rc[1], rc[2]

@@ -14,12 +14,15 @@ Both act on the reference r_d a policy asks for, in this order:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 
-__all__ = ["SHOULDER_BODY", "WORKSPACE_HALF_EXTENT_M", "WRIST_BODY", "WRIST_REACH_M", "ReachLimits"]
+from handover_sim.numba_ext import kernel
+
+__all__ = ["LIM_SIZE", "REACH_MARGIN", "SHOULDER_BODY", "WORKSPACE_HALF_EXTENT_M", "WRIST_BODY", "WRIST_REACH_M",
+           "ReachLimits", "clip_into_box"]
 
 #: Farthest the wrist (joint 7, fr3_link7) may be taken from the shoulder (joint 2,
 #: fr3_link2) (m). Holding an object from above, the wrist sits 0.24 m over the TCP;
@@ -37,6 +40,27 @@ WORKSPACE_HALF_EXTENT_M = (0.15, 0.20, 0.15)
 #: The body at the shoulder joint (joint 2) and the one at the wrist (joint 7).
 SHOULDER_BODY = "fr3_link2"
 WRIST_BODY = "fr3_link7"
+#: Layout of `ReachLimits.packed`: box low, box high, shoulder, wrist − TCP, reach.
+LIM_LO, LIM_HI, LIM_SHOULDER, LIM_WRIST, LIM_REACH, LIM_SIZE = 0, 3, 6, 9, 12, 13
+#: Relative margin of `clip_into_box`'s reach test: within it the exact (numpy) test decides.
+REACH_MARGIN = 1e-9
+
+
+@kernel
+def clip_into_box(lim: np.ndarray, reference: np.ndarray, target: np.ndarray) -> int:
+    """The reference (3,) clipped into the box of ``lim`` (`ReachLimits.packed`) into
+    ``target``: np.minimum(np.maximum(·, lo), hi), NaN kept. Returns 1 when the wrist may
+    then be beyond its reach (within `REACH_MARGIN`): `ReachLimits.within_reach` decides
+    on the target as written; 0 when it is surely within."""
+    length2 = 0.0
+    for i in range(3):
+        x, lo, hi = reference[i], lim[LIM_LO + i], lim[LIM_HI + i]
+        x = x if (x >= lo or x != x) else lo  # np.maximum, then np.minimum (NaN propagates)
+        target[i] = x if (x <= hi or x != x) else hi
+        arm = target[i] + lim[LIM_WRIST + i] - lim[LIM_SHOULDER + i]
+        length2 += arm * arm
+    reach = lim[LIM_REACH]
+    return 1 if length2 >= reach * reach * (1.0 - REACH_MARGIN) else 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +74,16 @@ class ReachLimits:
     #: Wrist minus TCP (world, m), constant while the orientation is held.
     wrist_from_tcp_m: np.ndarray
     reach_m: float = WRIST_REACH_M
+    #: All of it as one vector (layout ``LIM_*``), what `clip_into_box` reads.
+    packed: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        packed = np.zeros(LIM_SIZE)
+        packed[LIM_LO:LIM_LO + 3], packed[LIM_HI:LIM_HI + 3] = self.box_lo_m, self.box_hi_m
+        packed[LIM_SHOULDER:LIM_SHOULDER + 3], packed[LIM_WRIST:LIM_WRIST + 3] = self.shoulder_m, self.wrist_from_tcp_m
+        packed[LIM_REACH] = self.reach_m
+        packed.flags.writeable = False
+        object.__setattr__(self, "packed", packed)
 
     @classmethod
     def measure(cls, model: mujoco.MjModel, data: mujoco.MjData, tcp_m: np.ndarray, *, centre_m: np.ndarray,
@@ -61,10 +95,11 @@ class ReachLimits:
                    wrist_from_tcp_m=data.xpos[model.body(WRIST_BODY).id] - tcp_m, reach_m=float(reach_m))
 
     def apply(self, reference_m: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``reference_m`` clipped into the box, then pulled within reach, written to ``out``."""
-        # np.clip's numbers (it is min(max(x, lo), hi), NaN kept) without its wrappers (1 kHz).
-        np.minimum(np.maximum(reference_m, self.box_lo_m, out=out), self.box_hi_m, out=out)
-        self.within_reach(out)
+        """``reference_m`` (broadcast to 3, as numpy would) clipped into the box, then
+        pulled within reach, written to ``out`` (3,)."""
+        reference = np.broadcast_to(np.asarray(reference_m, dtype=float), (3,))
+        if clip_into_box(self.packed, reference, out):
+            self.within_reach(out)
         return out
 
     def within_reach(self, target: np.ndarray) -> None:

@@ -14,9 +14,9 @@ import numpy as np
 
 from handover_sim import paths
 from handover_sim.errors import ModelError
+from handover_sim.numba_ext import fma, kernel
 from handover_sim.physics import GRAVITY_M_PER_S2
 from handover_sim.robot.dynamics import arm_inertia, arm_nullspace
-from handover_sim.robot.fused import arm_kinematics
 
 
 def _numpy_inverse(a: np.ndarray) -> np.ndarray:
@@ -141,6 +141,57 @@ class RobotIndex:
         )
 
 
+@kernel
+def arm_kinematics(cdof: np.ndarray, com: np.ndarray, point: np.ndarray, qvel: np.ndarray, jac: np.ndarray,
+                   dof0: int, twist: np.ndarray) -> None:
+    """The arm's columns of the TCP Jacobian into ``jac`` (6×nv, linear rows first; the
+    others stay zero) and the twist J q̇ into ``twist``. The Jacobian is mj_jacSite's
+    operations (rotation rows cdof[0:3], translation rows cdof[3:6] + cdof[0:3] × (point −
+    root subtree com)); the twist is numpy's ``jacobian @ qvel`` as OpenBLAS's dgemv_t sums
+    7 columns (a 4-wide block as (p0 + p2) + (p1 + p3), then a4x4 + a5x5 + a6x6 with C's
+    fused multiply-adds). `tests/rig/test_step.py` checks both bit for bit."""
+    o0, o1, o2 = point[0] - com[0], point[1] - com[1], point[2] - com[2]
+    for i in range(7):
+        a0, a1, a2 = cdof[i, 0], cdof[i, 1], cdof[i, 2]
+        col = dof0 + i
+        jac[3, col], jac[4, col], jac[5, col] = a0, a1, a2
+        jac[0, col] = cdof[i, 3] + (a1 * o2 - a2 * o1)
+        jac[1, col] = cdof[i, 4] + (a2 * o0 - a0 * o2)
+        jac[2, col] = cdof[i, 5] + (a0 * o1 - a1 * o0)
+    for r in range(6):
+        p0, p1 = jac[r, dof0] * qvel[0], jac[r, dof0 + 1] * qvel[1]
+        p2, p3 = jac[r, dof0 + 2] * qvel[2], jac[r, dof0 + 3] * qvel[3]
+        tail = fma(jac[r, dof0 + 6], qvel[6], fma(jac[r, dof0 + 4], qvel[4], jac[r, dof0 + 5] * qvel[5]))
+        head = 0.0 + ((p0 + p2) + (p1 + p3))
+        twist[r] = head + tail
+
+
+@kernel
+def arm_step(cdof: np.ndarray, com: np.ndarray, point: np.ndarray, qvel: np.ndarray, jac: np.ndarray, dof0: int,
+             twist: np.ndarray, clock: np.ndarray) -> bool:
+    """`ArmState`'s step after mj_step1: `arm_kinematics`, then the count towards the next
+    dynamics refresh. True when the refresh is due (the count is at 0; `ArmState` then
+    refreshes and restarts the count), else the count goes one down."""
+    arm_kinematics(cdof, com, point, qvel, jac, dof0, twist)
+    if clock[0] == 0:
+        return True
+    clock[0] -= 1
+    return False
+
+
+@dataclass(frozen=True, eq=False)
+class ArmArrays:
+    """What `arm_step` writes, allocated once by `ArmState` and never rebound (the rig's
+    compiled step holds their addresses)."""
+
+    #: 6×nv TCP Jacobian, linear rows first (only the arm's columns are ever non-zero).
+    jacobian_full: np.ndarray
+    #: TCP twist [v; ω] (world).
+    twist: np.ndarray
+    #: Steps until the next dynamics refresh (int64, one entry).
+    clock: np.ndarray
+
+
 class ArmState:
     """Kinematics and dynamics at the TCP for one step, computed once and shared.
 
@@ -170,16 +221,14 @@ class ArmState:
             b = int(model.body_parentid[b])
         if not set(range(dofs.start, dofs.stop)) <= chain:
             raise ModelError("the TCP must be moved by all seven arm joints")
-        # What `fused.arm_kinematics` reads (views into data): the arm dofs' cdof, the
-        # subtree com of the TCP body's root.
+        # What `arm_kinematics` reads (views into data): the arm dofs' cdof, the subtree
+        # com of the TCP body's root.
         self._cdof = data.cdof[dofs]
         self._root_com = data.subtree_com[model.body_rootid[body]]
-        self._jac_full = np.zeros((6, model.nv))
+        self._arrays = ArmArrays(jacobian_full=np.zeros((6, model.nv)), twist=np.zeros(6),
+                                 clock=np.zeros(1, np.int64))
         self._minv_jt = np.zeros((6, model.nv))
         self.dynamics_period = dynamics_period
-        # Steps until the next dynamics refresh, as an int64 vector (the rig's fused step
-        # counts it down).
-        self._clock = np.zeros(1, np.int64)
         #: Times the dynamics (Λ, nullspace) were recomputed.
         self.dynamics_version = 0
         #: Arm joint positions and velocities (7,), views into data.
@@ -189,9 +238,8 @@ class ArmState:
         self.position = data.site_xpos[index.tcp_site]
         self.rotation = data.site_xmat[index.tcp_site].reshape(3, 3)
         #: 6×7 TCP Jacobian (linear rows first) over the arm joints (a view).
-        self.jacobian = self._jac_full[:, dofs]
-        #: TCP twist [v; ω] and its parts, world frame.
-        self.twist = np.zeros(6)
+        self.jacobian = self._arrays.jacobian_full[:, dofs]
+        #: The TCP twist's parts (`twist`), world frame.
         self.velocity = self.twist[:3]
         self.angular_velocity = self.twist[3:]
         #: 6×6 operational-space inertia Λ₆ = (J M⁻¹ Jᵀ)⁻¹ and its translational
@@ -207,30 +255,39 @@ class ArmState:
         #: mass at the TCP: it adds m to Λ's translational block.
         self.payload_mass_kg = 0.0
 
+    @property
+    def arrays(self) -> ArmArrays:
+        """What the compiled step reads (read-only: the arrays are fixed, their contents not)."""
+        return self._arrays
+
+    @property
+    def twist(self) -> np.ndarray:
+        """TCP twist [v; ω] (world frame, m/s and rad/s)."""
+        return self._arrays.twist
+
     def update(self) -> None:
         """Refresh after `mj_step1` (or `mj_forward`): Jacobian and twist (mj_jacSite's and
-        numpy's numbers, compiled: `fused.arm_kinematics`), the dynamics when due."""
-        arm_kinematics(self._cdof, self._root_com, self.position, self.qvel, self._jac_full, self._dofs.start,
-                       self.twist)
-        self.tick()
+        numpy's numbers, compiled: `arm_step`), the dynamics when due."""
+        arrays = self._arrays
+        if arm_step(self._cdof, self._root_com, self.position, self.qvel, arrays.jacobian_full, self._dofs.start,
+                    arrays.twist, arrays.clock):
+            self.refresh_dynamics()
 
-    def tick(self) -> None:
-        """Count one step towards the next dynamics refresh (and refresh if it is due)."""
-        clock = self._clock
-        if clock[0] == 0:
-            self._update_dynamics()
-            clock[0] = self.dynamics_period
-        clock[0] -= 1
+    def refresh_dynamics(self) -> None:
+        """Recompute the dynamics now and restart the count to the next refresh (what
+        `arm_step` asks for when the count is at 0)."""
+        self._update_dynamics()
+        self._arrays.clock[0] = self.dynamics_period - 1
 
     def refresh(self) -> None:
         """Recompute everything now, including the dynamics (e.g. after a reset)."""
-        self._clock[0] = 0
+        self._arrays.clock[0] = 0
         self.update()
 
     def _update_dynamics(self) -> None:
         # Only the arm joints move the TCP: the other columns of the Jacobian stay zero
         # (`arm_kinematics` writes the arm's only).
-        mujoco.mj_solveM(self.model, self.data, self._minv_jt, self._jac_full)
+        mujoco.mj_solveM(self.model, self.data, self._minv_jt, self._arrays.jacobian_full)
         # numpy's lambda6 = inv(J minv_jt), nullspace = I − Jᵀ (lambda6 minv_jtᵀ), lambda_t =
         # inv(a[:3, :3]), + payload: the products compiled in numpy's order (`dynamics`).
         a, minv_rows = self._inertia, self._minv_rows

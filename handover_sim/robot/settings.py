@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from handover_sim.config import check
-from handover_sim.robot.controller import GRIPPER_LATENCY_S
+from handover_sim.robot.gripper import GRIPPER_LATENCY_S
 from handover_sim.robot.limits import WORKSPACE_HALF_EXTENT_M, WRIST_REACH_M
 
 __all__ = ["RobotSettings"]
@@ -25,7 +25,7 @@ class RobotSettings:
 
     #: Time from the release command to the fingers starting to open (s); default
     #: 0.75 s, the middle of the 0.5–1 s users measure on the Franka Hand
-    #: (`robot.controller.GRIPPER_LATENCY_S`).
+    #: (`robot.gripper.GRIPPER_LATENCY_S`).
     gripper_latency_s: float = GRIPPER_LATENCY_S
     #: Farthest the wrist may be taken from the shoulder (m); default 0.75 m, short of
     #: the straight elbow (`robot.limits.WRIST_REACH_M`).

@@ -21,7 +21,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from handover_sim.experiment.protocol import TrialSettings
+from handover_sim.trial.spec import TrialSettings
 from handover_sim.policy.loading import policy_source
 from handover_sim.robot.settings import RobotSettings
 from handover_sim.sensing.config import SensingConfig

@@ -22,7 +22,7 @@ from typing import NamedTuple, Protocol
 import mujoco
 import numpy as np
 
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.human.hand import HumanSense
 from handover_sim.objects.catalog import ObjectSpec
 from handover_sim.policy.interface import PolicyDiagnostics

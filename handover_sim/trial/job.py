@@ -14,7 +14,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.human.behaviours import BehaviourLibrary
 from handover_sim.human.population import ParticipantProfile
 from handover_sim.objects.catalog import ObjectSpec

@@ -40,7 +40,7 @@ from handover_sim.objects import add_object_body
 from handover_sim.objects.geometry import human_grasp_box
 from handover_sim.policy.interface import step_period
 from handover_sim.robot.command import RobotCommand
-from handover_sim.robot.rig import RobotRig
+from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation

@@ -21,7 +21,7 @@ import math
 import mujoco
 import numpy as np
 
-from handover_sim.experiment.protocol import TrialSettings
+from handover_sim.trial.spec import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
 from handover_sim.trial.result import TrialResult

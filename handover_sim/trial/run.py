@@ -5,16 +5,14 @@ from __future__ import annotations
 import functools
 import json
 import logging
-from pathlib import Path
 from typing import Any
 
-from handover_sim.experiment.store import package_versions
 from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
 from handover_sim.trial.result import TrialResult
-from handover_sim.viz.recorder import TrialRecorder
+from handover_sim.versions import package_versions
 
 __all__ = ["run_trial", "run_trial_row"]
 
@@ -33,11 +31,9 @@ def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult
     return Trial(job).run(recorder)
 
 
-def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none") -> dict[str, Any]:
-    """Run one trial and return its results-table row; never raises for one bad trial."""
-    recorder = None
-    if recordings_dir is not None and record != "none":
-        recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
+def run_trial_row(job: TrialJob, *, recorder: Recorder | None = None) -> dict[str, Any]:
+    """Run one trial (fed to ``recorder`` if given) and return its results-table row;
+    never raises for one bad trial."""
     try:
         result = run_trial(job, recorder=recorder)
     except Exception as err:  # one broken trial must not end a batch; the row says why

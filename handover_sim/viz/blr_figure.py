@@ -16,16 +16,13 @@ from typing import Mapping
 
 import numpy as np
 
-from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
 from handover_sim.policy.active_sensing.contact_model import BayesianContactModel
 from handover_sim.policy.active_sensing.policy import ActiveSensing, ActiveSensingDiagnostics
 from handover_sim.policy.interface import series
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.trial.frame import StepFrame, TrialInfo
-from handover_sim.trial.loop import Trial
 
-__all__ = ["CONTACTS", "SENSING", "PassiveSensing", "WindowedActiveSensing", "plot_model_example", "simulated_panels",
+__all__ = ["CONTACTS", "SENSING", "PassiveSensing", "WindowedActiveSensing", "WindowSnapshot", "plot_model_example",
            "synthetic_panels"]
 
 #: Rows of the figure: how the robot moved.
@@ -99,7 +96,7 @@ class PassiveSensing(WindowedActiveSensing):
         return Action(reference_m=self._target.copy(), release=False)
 
 
-class _WindowSnapshot:
+class WindowSnapshot:
     """A trial recorder that keeps the policy's contact-model window at a moment: at the
     release, ``after_contact_s`` after the first contact, or at the end."""
 
@@ -124,39 +121,6 @@ class _WindowSnapshot:
     def finish(self, info: TrialInfo, result) -> None:
         if not self._taken and self._last is not None:
             self.data = self._last.window
-
-
-#: The human behaviour standing for each column in simulated trials.
-SIMULATED_BEHAVIOURS = {"light touch": "touch_from_below", "firm grasp": "firm_grasp"}
-
-
-def simulated_panels(
-    *, participant: str = "X03", population: str = "pilot", object_name: str = "potted_meat_can", seed: int = 0,
-    duration_s: float = 8.0,
-) -> dict[tuple[str, str], tuple[np.ndarray, np.ndarray]]:
-    """(u, f) per panel from simulated trials: the pairs in the robot's contact-model
-    window (the last 200 at 200 Hz) at the release or at the end of the trial, with
-    ActiveSensing (active rows) or `PassiveSensing` (passive rows)."""
-    methods = {"passive": f"{__name__}:PassiveSensing", "active": "active_sensing"}
-    # Passive rows: the window 1 s after first contact (it holds the lowering move);
-    # active rows: the window at release, or at the end of the trial.
-    snapshot_after_contact_s = {"passive": 1.0, "active": math.inf}
-    panels = {}
-    for sensing in SENSING:
-        for contact in CONTACTS:
-            spec = TrialSpec(
-                trial_id=f"figure/{sensing}/{contact}", experiment="figure", participant=participant,
-                population=population, object=object_name, method=methods[sensing], session_order=0,
-                plan_index=0, seed=seed, behaviour=SIMULATED_BEHAVIOURS[contact],
-                settings=replace(TrialSettings(), max_duration_s=duration_s),
-            )
-            job = resolve_job(spec)
-            if sensing == "active":  # the paper's policy and its parameters, with the window shown
-                job = replace(job, policy_class=WindowedActiveSensing)
-            window = _WindowSnapshot(snapshot_after_contact_s[sensing])
-            Trial(job).run(window)
-            panels[sensing, contact] = window.data
-    return panels
 
 
 def plot_model_example(

@@ -3,13 +3,11 @@
 The parts live in their own modules: `viz.recorder` (the `TrialRecorder`, fed with the
 trial's frames, and what is recorded at which rate), `viz.diagnostics` (a policy's
 diagnostics), `viz.shapes` (the scene's bodies and geoms), `viz.rrd` (chunks, atomic
-files, file names), `viz.blueprint` (the viewer layout); the recording benchmark is
-`handover_sim.bench.recording`.
+files, file names), `viz.blueprint` (the viewer layout). (The recording benchmark is
+`handover_sim.bench.recording`.)
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 from handover_sim.viz.blueprint import blueprint
 from handover_sim.viz.diagnostics import DIAGNOSTICS_RATE_HZ
@@ -25,15 +23,8 @@ __all__ = [
     "SIGNAL_RATE_HZ",
     "TIMELINE",
     "TrialRecorder",
-    "bench",
     "blueprint",
     "recording_filename",
     "recording_path",
 ]
 
-
-def bench(args: Any) -> int:
-    """``handover-sim bench recording`` (see `handover_sim.bench.recording`)."""
-    from handover_sim.bench.recording import run
-
-    return run(args)

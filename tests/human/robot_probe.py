@@ -23,7 +23,7 @@ from handover_sim.human.population import profiles_to_toml
 from handover_sim.human.profile import ParticipantProfile
 from handover_sim.human.range import Range
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.trial.loop import Trial
 
 #: Light, medium, heavy catalogue objects (the paper names the toothbrush and the bleach).

@@ -285,7 +285,7 @@ def _touch_reference(hand: HumanHand, geoms: set[int]) -> dict[str, np.ndarray]:
 def test_touch_is_bit_identical_to_the_numpy_sums_over_the_contacts(cone):
     """The one-pass kernel gives exactly (bit for bit) the numpy reductions it replaced,
     step after step of a pinch with up to a dozen contacts, and `sense` reports them."""
-    from handover_sim.robot import kernels as k
+    from handover_sim.human import kernels as k
 
     model, data = _pinch_scene(cone=cone)
     hand = HumanHand(model, data)

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from handover_sim.experiment.protocol import TrialSettings
+from handover_sim.trial.spec import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, _decide

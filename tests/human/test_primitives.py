@@ -9,7 +9,7 @@ import pytest
 
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.human import primitives
 from handover_sim.human.behaviours import load_behaviours
 from handover_sim.human.profile import get_participant

@@ -297,7 +297,7 @@ def test_cup_passes_the_robot_hold_check(cup, capsys):
 
 
 def test_cup_firm_grasp_trial_succeeds_and_the_recording_shows_the_mesh(cup, tmp_path):
-    from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+    from handover_sim.trial.spec import TrialSettings, TrialSpec
     from handover_sim.experiment.plan import resolve_job
     from handover_sim.trial.run import run_trial
     from handover_sim.viz.recording import TrialRecorder

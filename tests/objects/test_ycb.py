@@ -128,7 +128,7 @@ def test_the_environment_variable_and_the_option_choose_the_root(root, monkeypat
     assert objects.get_object("tv_remote") is catalog.get_object("tv_remote")  # not from YCB: unchanged
     # planning resolves objects by name for the trial job: it gets the scan
     from handover_sim.experiment.plan import resolve_job
-    from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+    from handover_sim.trial.spec import TrialSettings, TrialSpec
 
     spec = TrialSpec(trial_id="P01/gelatin_box/active_sensing", experiment="test", participant="P01",
                      population="study", object="gelatin_box", method="active_sensing", session_order=0,

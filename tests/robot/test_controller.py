@@ -1,11 +1,12 @@
-"""Controller and gripper behaviour in the simulated scene."""
+"""The controller law against numpy/MuJoCo references; controller and gripper behaviour in
+the simulated scene."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from handover_sim.robot.controller import clip_velocity
-from handover_sim.robot.checks import payload_rig
+from handover_sim.rig.checks import payload_rig
+from handover_sim.robot.controller import control_step, rotation_error
 from handover_sim.sensing.config import SensingConfig
 
 
@@ -21,13 +22,6 @@ def _pad_normal_forces(rig):
                 mujoco.mj_contactForce(model, data, i, wrench)
                 pads[geom] += wrench[0]
     return list(pads.values())
-
-
-def test_clip_velocity_scales_to_v_max_and_keeps_direction():
-    u = clip_velocity(np.array([0.3, 0.0, 0.4]), 0.1)
-    np.testing.assert_allclose(u, [0.06, 0.0, 0.08])
-    small = np.array([0.01, 0.02, 0.0])
-    assert clip_velocity(small, 0.1) is small
 
 
 def test_grasp_squeezes_with_the_hands_70_newtons_per_finger():
@@ -77,3 +71,52 @@ def test_release_takes_effect_after_the_gripper_latency():
     for _ in range(300):
         rig.step()
     assert not rig.gripper.release_pending and sum(_pad_normal_forces(rig)) == 0.0
+
+
+def _random_rotation(rng, scale=np.pi):
+    quat = np.empty(4)
+    mujoco.mju_axisAngle2Quat(quat, rng.normal(size=3) / 1.0, rng.uniform(-scale, scale))
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 0.05, 1.0, 3.1])
+def test_rotation_error_matches_mujoco(scale):
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        target, current = _random_rotation(rng), _random_rotation(rng)
+        current = current @ _random_rotation(rng, scale) if scale < 3 else current
+        rel = np.empty((3, 3))
+        mujoco.mju_mulMatMatT(rel, target, current)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rel.ravel())
+        expected = np.empty(3)
+        mujoco.mju_quat2Vel(expected, quat, 1.0)
+        out = np.empty(3)
+        rotation_error(target, current, out)
+        np.testing.assert_allclose(out, expected, atol=1e-9)
+
+
+def test_control_step_matches_numpy():
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        target, reference, position = rng.normal(size=(3, 3)) * 0.05
+        orientation, rotation = _random_rotation(rng), _random_rotation(rng)
+        qpos, qvel, c, bias = rng.normal(size=7), rng.normal(size=7), rng.normal(size=7), rng.normal(size=7)
+        w = rng.normal(size=(7, 20))
+        filt, k, v_max, damping, kp = 0.0628, 8.0, 0.1, 30.0, 900.0
+        ref_np = reference + filt * (target - reference)
+        u = k * (ref_np - position)
+        if np.linalg.norm(u) > v_max:
+            u *= v_max / np.linalg.norm(u)
+        err = np.empty(3)
+        rotation_error(orientation, rotation, err)
+        z = np.concatenate([damping * u, kp * err, qpos, qvel])
+        tau = w @ z + c + bias
+        desired, ctrl, zbuf = np.empty(3), np.empty(7), np.empty(20)
+        control_step(target, reference, desired, position, orientation, rotation, qpos, qvel, w, c,
+                     bias, zbuf, ctrl, filt, k, v_max, damping, kp)
+        np.testing.assert_allclose(reference, ref_np, atol=1e-15)
+        np.testing.assert_allclose(desired, u, atol=1e-15)
+        np.testing.assert_allclose(ctrl, tau, rtol=1e-12, atol=1e-12)

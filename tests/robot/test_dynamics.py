@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from handover_sim.robot import dynamics
-from handover_sim.robot.checks import payload_rig
+from handover_sim.rig.checks import payload_rig
 from handover_sim.robot.model import _inverse
 from tests.robot.blas_probe import numpy_sums_like_openblas, skip_unless_openblas_order
 

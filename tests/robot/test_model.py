@@ -62,7 +62,7 @@ def test_controller_table_with_unknown_field_names_file():
 
 
 def test_cli_prints_clear_error_not_traceback(capsys, monkeypatch):
-    from handover_sim.robot import checks as robot_check
+    from handover_sim.rig import checks as robot_check
 
     def broken():
         load_model("/nonexistent/fr3.xml")

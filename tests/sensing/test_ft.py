@@ -11,8 +11,8 @@ import pytest
 
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-from handover_sim.robot.checks import _apply_test_force, _force_trace, payload_rig
+from handover_sim.trial.spec import TrialSettings, TrialSpec
+from handover_sim.rig.checks import _apply_test_force, _force_trace, payload_rig
 from handover_sim.sensing.config import CameraConfig, FTConfig, SensingConfig, sensing_from_table
 from handover_sim.sensing.ft import ForceTorqueSensor
 from handover_sim.trial.loop import Trial
@@ -260,3 +260,29 @@ def test_drift_on_sensor_z_makes_force_thr_release_before_any_touch():
     assert math.isnan(drifting.first_contact_time_s)
     # 1 N of drift after 0.5 s of the trial (the drift grows from the trial's start)
     assert 0.4 < drifting.release_time_s < plain.first_contact_time_s
+
+
+def test_read_ft_is_raw_plus_noise_plus_offset_rotated():
+    """`read_ft` against numpy: the noise row at the cursor, the offset on the force, the
+    force rotated into the world; the counts advance; a used-up block is left to refill."""
+    from handover_sim.sensing.ft import CURSOR, NOISE_BLOCK, READINGS, read_ft
+
+    rng = np.random.default_rng(2)
+    raw, offset, block = rng.normal(size=6), rng.normal(size=3), rng.normal(size=(NOISE_BLOCK, 6))
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    wrench, world = np.zeros(6), np.zeros(3)
+    counts = np.array([5, NOISE_BLOCK - 1], np.int64)
+    assert read_ft(raw, block, counts, True, offset, rotation, wrench, world, True)
+    expected = raw + block[NOISE_BLOCK - 1] + np.r_[offset, 0.0, 0.0, 0.0]
+    np.testing.assert_allclose(wrench, expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(world, rotation @ expected[:3], rtol=0, atol=1e-14)
+    assert counts.tolist() == [6, NOISE_BLOCK]
+    before = wrench.copy()
+    assert not read_ft(raw, block, counts, True, offset, rotation, wrench, world, True)  # block used up
+    assert counts.tolist() == [6, NOISE_BLOCK] and np.array_equal(wrench, before)
+    counts[CURSOR] = 0
+    assert read_ft(raw, block, counts, True, offset, rotation, wrench, world, False)  # dropped: row used, no reading
+    assert counts.tolist() == [7, 1] and np.array_equal(wrench, before)
+    assert read_ft(raw, block, counts, False, offset, rotation, wrench, world, True)  # noise-free: no row
+    assert counts[READINGS] == 8 and counts[CURSOR] == 1
+    np.testing.assert_array_equal(wrench, raw + np.r_[offset, 0.0, 0.0, 0.0])

@@ -9,7 +9,8 @@ import tomllib
 import pytest
 
 from handover_sim.experiment.plan import ContentResolver, plan_jobs, resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec, load_experiment, resolve_names
+from handover_sim.experiment.protocol import load_experiment, resolve_names
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
 from handover_sim.trial.run import run_trial_row

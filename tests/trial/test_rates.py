@@ -13,7 +13,7 @@ import pytest
 import handover_sim.trial.loop as loop
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.human.agent import HumanAgent
 from handover_sim.human.behaviours import AgentConstants
 from handover_sim.policy.active_sensing.policy import ActiveSensing

@@ -16,7 +16,7 @@ from handover_sim.cli import main
 from handover_sim.human.behaviours import OVERRIDES
 from handover_sim.objects import load_catalog
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.robot.limits import WRIST_REACH_M
 from handover_sim.trial.loop import Trial
 from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS

@@ -45,7 +45,7 @@ def test_figure_is_written(tmp_path):
 
 
 def test_simulated_panels_show_unilateral_touch_and_bilateral_grasp():
-    from handover_sim.viz.blr_figure import simulated_panels
+    from handover_sim.commands.figure import simulated_panels
     from handover_sim.policy.active_sensing.contact_model import BayesianContactModel
 
     panels = simulated_panels()

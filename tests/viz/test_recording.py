@@ -14,7 +14,7 @@ import pytest
 import rerun as rr
 
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import TrialSettings, TrialSpec
+from handover_sim.trial.spec import TrialSettings, TrialSpec
 from handover_sim.policy.baselines.force_thr import ForceThr
 from handover_sim.policy.baselines.threshold import ThresholdDiagnostics
 from handover_sim.viz.recording import (

@@ -4,7 +4,7 @@ applied test forces, the paper's planning model)."""
 import numpy as np
 import pytest
 
-from handover_sim.robot import checks as robot_check
+from handover_sim.rig import checks as robot_check
 from handover_sim.robot.controller_config import pilot_tuned
 
 

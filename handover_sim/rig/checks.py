@@ -19,7 +19,7 @@ import numpy as np
 from handover_sim import paths
 from handover_sim.robot.closed_loop import LoopGains, closed_loop_step
 from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
-from handover_sim.robot.rig import RobotRig
+from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.robot.model import ARM_JOINTS, GRAVITY, load_model
 from handover_sim.robot.scene import add_test_payload, compile_spec, scene_spec
 from handover_sim.sensing.config import SensingConfig

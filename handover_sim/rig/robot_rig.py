@@ -9,7 +9,7 @@ One step, split so the human and the policy act on the state at the step's start
                   integration), then the observer with the F/T reading
 
 The per-step arithmetic of the components runs in three compiled calls on one table of
-addresses (`handover_sim.robot.fused`), the same numbers as the components' own methods.
+addresses (`handover_sim.rig.step`): the components' own kernels, called in order.
 
 The rig owns what a command means: the operational box and the wrist reach limit
 (`handover_sim.robot.limits`), the release (the arm holds where it is while the gripper
@@ -18,25 +18,28 @@ opens after its latency), the camera, and the handover offset of the vision reac
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
-from handover_sim.robot import fused
+from handover_sim.physics import GRAVITY_M_PER_S2
+from handover_sim.rig import step
+from handover_sim.rig.peaks import fold_with_math_hypot
+from handover_sim.rig.step import StepTable
 from handover_sim.robot.command import RobotCommand
-from handover_sim.robot.controller import CartesianController, Gripper
+from handover_sim.robot.controller import CartesianController
 from handover_sim.robot.controller_config import ControllerConfig
-from handover_sim.sensing.observation import Observation, observation_of
+from handover_sim.robot.gripper import Gripper
 from handover_sim.robot.limits import ReachLimits
-from handover_sim.robot.model import FINGER_OPEN_M, GRAVITY, ArmState, RobotIndex
+from handover_sim.robot.model import FINGER_OPEN_M, ArmState, RobotIndex
 from handover_sim.robot.scene import place_in_hand
 from handover_sim.robot.settings import RobotSettings
-from handover_sim.robot.step_table import StepTable
 from handover_sim.sensing.camera import HandCamera
 from handover_sim.sensing.config import SensingConfig
 from handover_sim.sensing.ft import ForceTorqueSensor, LoadMeter
+from handover_sim.sensing.observation import Observation, observation_of
 from handover_sim.sensing.observer import MomentumObserver, gripper_com_offset
+
+__all__ = ["RobotRig"]
 
 
 class RobotRig:
@@ -71,14 +74,12 @@ class RobotRig:
         self.load_n = 0.0
         #: TCP minus the centre of the part the person takes (world, m; see Observation).
         self.handover_offset_m = np.zeros(3)
-        #: Latest F/T force on the gripper, world frame (N; the sensor's own vector).
-        self.ft_force_world = self.ft._world
         # Peaks of the observer force at each step's start since the handover started
-        # (what that step's observation shows): magnitude, up, down, lateral (N).
-        self._peaks = np.zeros(4)
+        # (what that step's observation shows), in the table's memory (`rig.peaks`).
         self._step = StepTable(model, data, self.index, self.state, self.controller, self.gripper, self.ft,
-                               self.observer, self._peaks)
+                               self.observer)
         self._table = self._step.table
+        self._peaks = self._step.peaks
         self._observing = False
         # Λ_t as the observations show it: one read-only copy per dynamics refresh.
         self._mass_version, self._mass = -1, None
@@ -128,7 +129,7 @@ class RobotRig:
             meter.add(self.ft_force_world)
         self.load_n = meter.load_n
         self.controller.set_load(self.load_n)
-        self.state.payload_mass_kg = max(self.load_n, 0.0) / GRAVITY
+        self.state.payload_mass_kg = max(self.load_n, 0.0) / GRAVITY_M_PER_S2
         self.state.refresh()
         for _ in range(round(settle_s / self.dt)):
             self.step()
@@ -154,12 +155,17 @@ class RobotRig:
         self._step.set_limits(limits)  # what the compiled clip reads
 
     @property
+    def ft_force_world(self) -> np.ndarray:
+        """Latest F/T force on the gripper, world frame (N; the sensor's own vector)."""
+        return self.ft.world
+
+    @property
     def _observing(self) -> bool:
-        return bool(self._table[fused.OBSERVING])
+        return bool(self._table[step.OBSERVING])
 
     @_observing.setter
     def _observing(self, on: bool) -> None:
-        self._step.set_flag(fused.OBSERVING, on)
+        self._step.set_flag(step.OBSERVING, on)
 
     def start_handover(self, *, part_centre_m: np.ndarray, hand_position_m: np.ndarray, box_centre_m: np.ndarray,
                        box_half_extent_m: np.ndarray | None = None, time_s: float = 0.0) -> Observation:
@@ -177,7 +183,7 @@ class RobotRig:
         self.limits = ReachLimits.measure(self.model, self.data, self.state.position, centre_m=box_centre_m,
                                           half_extent_m=half, reach_m=self.settings.wrist_reach_m)
         self._peaks[:] = 0.0
-        self._step.set_flag(fused.PEAKS_ON, True)
+        self._step.set_flag(step.PEAKS_ON, True)
         self.released = False
         self.ft.start_trial()
         self.camera.reset(time_s, hand_position_m)
@@ -186,38 +192,29 @@ class RobotRig:
     # --- the loop --------------------------------------------------------------------
     def begin_step(self) -> ArmState:
         mujoco.mj_step1(self.model, self.data)
-        left = fused.begin_step(self._table)  # ArmState.update (but a due refresh); the force peaks
+        left = step.begin_step(self._table)  # ArmState.update (but a due refresh); the force peaks
         if left:
-            if left & fused.PEAKS_TO_PYTHON:
-                self._fold_peaks(self.observer.force)
-            if left & fused.DYNAMICS_DUE:
-                self.state.tick()
+            if left & step.PEAKS_TO_PYTHON:
+                fold_with_math_hypot(self.observer.force, self._peaks)
+            if left & step.DYNAMICS_DUE:
+                self.state.refresh_dynamics()
         return self.state
 
-    def _fold_peaks(self, force: np.ndarray) -> None:
-        """`fused.force_peaks` in Python (for the subnormal forces it leaves to math.hypot)."""
-        fx, fy, fz = force.tolist()
-        lateral = math.hypot(fx, fy)
-        peaks = self._peaks
-        peaks[0] = max(float(peaks[0]), math.sqrt(fz * fz + lateral * lateral))
-        peaks[1], peaks[2] = max(float(peaks[1]), fz), max(float(peaks[2]), -fz)
-        peaks[3] = max(float(peaks[3]), lateral)
-
     def end_step(self) -> None:
-        state, controller, observer = self.state, self.controller, self.observer
-        if controller._version != state.dynamics_version:
-            controller._fold_gains(state)
-        fused.before_physics(self._table)  # controller.apply(state), gripper.apply(data)
+        state, controller, observer, ft = self.state, self.controller, self.observer, self.ft
+        if controller.folded_version != state.dynamics_version:
+            controller.fold_gains(state)
+        step.before_physics(self._table)  # the controller's torques, the gripper's servo
         mujoco.mj_step2(self.model, self.data)
-        if not self.ft._plain:
-            self.ft.force_world()
+        if self._observing and observer.map_version != state.dynamics_version:
+            observer.refresh_map(state)  # what observer.update does first
+        if not ft.fault_free:
+            ft.force_world()
             if self._observing:
-                observer.update(state, self.ft_force_world)
+                observer.update(state, ft.world)
             return
-        if observer._version != state.dynamics_version and self._observing:
-            observer._refresh_map(state)  # what observer.update does first
-        while not fused.after_physics(self._table):  # ft.force_world(), observer.update(…)
-            self.ft.refill_noise()
+        while not step.after_physics(self._table):  # ft.force_world(), observer.update(…)
+            ft.refill_noise()
 
     def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """The camera's update with the hand where it is now, then what the policy sees."""
@@ -235,17 +232,13 @@ class RobotRig:
         latency); after it, the arm holds and later commands change nothing."""
         if self.released:
             return
-        clipped = fused.clip_target(self._table, command.reference_m)  # into controller.target
-        if clipped:
-            if clipped < 0:  # not a 3-vector: numpy's own broadcasting and errors
-                target = np.zeros(3)
-                if self.limits is None:
-                    target[:] = command.reference_m
-                else:
-                    self.limits.apply(command.reference_m, target)
-                self.controller.set_target(target)
-            else:  # the wrist is at its reach or near it: the exact test decides
-                self.limits.within_reach(self.controller.target)
+        reference = command.reference_m
+        clipped = step.clip_target(self._table, reference)  # into controller.target
+        if clipped < 0:  # not a 3-vector: numpy's own broadcasting (and its errors), then again
+            reference = np.broadcast_to(np.asarray(reference, dtype=float), (3,))
+            clipped = step.clip_target(self._table, reference)
+        if clipped:  # the wrist is at its reach or near it: the exact test decides
+            self.limits.within_reach(self.controller.target)
         if command.release:
             self.released = True
             self.controller.set_target(self.state.position.copy())

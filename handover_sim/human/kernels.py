@@ -1,10 +1,10 @@
-"""The 1 kHz arithmetic of the human hand, compiled with numba; the robot's lives in
-`handover_sim.robot.fused` (re-exported here: `control_step`, `rotation_error`, …).
+"""The 1 kHz arithmetic of the human hand, compiled with numba (the robot's lives with
+its components: `robot.controller`, `robot.gripper`, `sensing.ft`, …, stepped by `rig.step`).
 
 Each function is the per-step body of one class (the human hand's `HumanHand.touch` /
 `HumanHand.apply`), written as plain loops over preallocated arrays so one call replaces
 a few dozen small numpy calls (the Python overhead of those dominated the loop). The
-classes keep the state and the slow-rate work; `tests/robot/test_kernels.py` and
+classes keep the state and the slow-rate work; `tests/human/test_kernels.py` and
 `tests/human/test_hand.py` check the kernels against numpy/MuJoCo references (the
 hand's bit for bit).
 """
@@ -14,12 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-# The robot's per-step kernels, defined with the fused step that calls them (numba's cache
-# is per file: a kernel called from another file's cached function would not invalidate it).
-from handover_sim.robot.fused import (  # noqa: F401  (re-exported)
-    control_step, force_world, observer_step, rotation_error)
+from handover_sim.numba_ext import kernel
 
 
 # ----------------------------------------------------------------- the human hand's touch
@@ -39,7 +35,7 @@ TOUCH_COUNTS = slice(15, 18)  # pressing thumb, pressing finger, all palm contac
 TOUCH_SIZE = 18
 
 
-@njit(cache=True)
+@kernel
 def _pairwise_block(a: np.ndarray, lo: int, n: int) -> float:
     """numpy's pairwise sum of a[lo:lo+n] for n ≤ 128: sequential below 8 elements, else 8
     interleaved partial sums combined as a tree, then the remainder."""
@@ -69,7 +65,7 @@ def _pairwise_block(a: np.ndarray, lo: int, n: int) -> float:
     return res
 
 
-@njit(cache=True)
+@kernel
 def _pairwise_sum(a: np.ndarray, n: int) -> float:
     """numpy's pairwise summation of a[:n] (`np.add.reduce` on a contiguous float64): above
     128 elements the halves (the first a multiple of 8) are summed apart and added. Without
@@ -101,7 +97,7 @@ def _pairwise_sum(a: np.ndarray, n: int) -> float:
     return values[0]
 
 
-@njit(cache=True)
+@kernel
 def hand_select(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray,
                 select: np.ndarray, forward: np.ndarray) -> tuple[int, bool]:
     """The contacts between a hand collision geom (`part_code` ≥ 0) and the object: their
@@ -124,7 +120,7 @@ def hand_select(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: 
     return n, other
 
 
-@njit(cache=True)
+@kernel
 def hand_touch(n: int, select: np.ndarray, forward: np.ndarray, geom: np.ndarray, frame: np.ndarray,
                friction: np.ndarray, local: np.ndarray, part_code: np.ndarray, index_geom: int,
                middle_geom: int, scratch: np.ndarray, out: np.ndarray) -> None:
@@ -171,7 +167,7 @@ def hand_touch(n: int, select: np.ndarray, forward: np.ndarray, geom: np.ndarray
         out[5 + i] = -out[5 + i]
 
 
-@njit(cache=True)
+@kernel
 def elliptic_local_forces(n: int, select: np.ndarray, address: np.ndarray, dim: np.ndarray,
                           efc_force: np.ndarray, local: np.ndarray) -> None:
     """Contact-frame forces of the selected contacts from `efc_force` (elliptic cones:
@@ -190,7 +186,7 @@ def elliptic_local_forces(n: int, select: np.ndarray, address: np.ndarray, dim: 
             local[k, 1] = local[k, 2] = 0.0
 
 
-@njit(cache=True)
+@kernel
 def hand_ctrl(target: np.ndarray, rest: np.ndarray, rpy: np.ndarray, pad_force: np.ndarray,
               lo: np.ndarray, hi: np.ndarray, pad_lo: np.ndarray, pad_hi: np.ndarray,
               arm_act: np.ndarray, pad_act: np.ndarray, ctrl: np.ndarray) -> None:
@@ -204,7 +200,7 @@ def hand_ctrl(target: np.ndarray, rest: np.ndarray, rpy: np.ndarray, pad_force: 
         ctrl[pad_act[i]] = _clip(pad_force[i], pad_lo[i], pad_hi[i])
 
 
-@njit(cache=True)
+@kernel
 def _clip(v: float, lo: float, hi: float) -> float:
     """np.clip for one value: maximum then minimum, NaN propagating."""
     if v < lo:
@@ -214,7 +210,7 @@ def _clip(v: float, lo: float, hi: float) -> float:
     return v
 
 
-@njit(cache=True)
+@kernel
 def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     """Whether any contact (rows of ``geom``, geom ids) joins a geom of mask ``a`` with
     one of mask ``b`` (either order)."""
@@ -225,7 +221,7 @@ def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     return False
 
 
-@njit(cache=True)
+@kernel
 def hand_touch_elliptic(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray,
                         select: np.ndarray, forward: np.ndarray, address: np.ndarray, dim: np.ndarray,
                         efc_force: np.ndarray, frame: np.ndarray, friction: np.ndarray, local: np.ndarray,
