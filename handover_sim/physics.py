@@ -14,7 +14,7 @@ import mujoco
 
 from handover_sim import paths
 
-__all__ = ["GRAVITY_M_PER_S2", "TIMESTEP_S", "steps_per_period"]
+__all__ = ["GRAVITY_M_PER_S2", "STEP_RATE_HZ", "TIMESTEP_S", "steps_per_period"]
 
 
 def _option() -> dict[str, str]:
@@ -27,6 +27,8 @@ _OPTION = _option()
 #: Physics (and control) timestep (s): fr3.xml's `<option timestep>` (1 kHz, the FR3's
 #: control rate).
 TIMESTEP_S: float = float(_OPTION.get("timestep", _DEFAULTS.timestep))
+#: The step rate (Hz), 1 / TIMESTEP_S: the physics and control loop's.
+STEP_RATE_HZ: float = 1.0 / TIMESTEP_S
 #: Magnitude of gravity (m/s²): fr3.xml's `<option gravity>`, else MuJoCo's default.
 GRAVITY_M_PER_S2: float = math.sqrt(sum(float(v) ** 2 for v in _OPTION["gravity"].split())) \
     if "gravity" in _OPTION else float(-_DEFAULTS.gravity[2])

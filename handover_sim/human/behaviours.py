@@ -28,7 +28,7 @@ from typing import Any, Mapping, TypeVar
 from handover_sim import paths
 from handover_sim.config import build_config, check, read_toml
 from handover_sim.errors import ConfigError
-from handover_sim.physics import TIMESTEP_S, steps_per_period
+from handover_sim.physics import STEP_RATE_HZ, steps_per_period
 import handover_sim.human.primitives as _registry
 from handover_sim.human.primitives import param_sections
 from handover_sim.human.range import Range
@@ -127,7 +127,7 @@ class AgentConstants:
         check(self.grip_min_n <= self.grip_max_n, "grip_min_n", "grip_min_n > grip_max_n")
         check(self.weight_estimate_error < 1.0, "weight_estimate_error", "must be < 1")
         check(steps_per_period(self.update_rate_hz) is not None, "update_rate_hz",
-              f"must divide the {1 / TIMESTEP_S:g} Hz physics rate (e.g. 1000, 500, 200, 100 Hz), "
+              f"must divide the {STEP_RATE_HZ:g} Hz physics rate (e.g. 1000, 500, 200, 100 Hz), "
               f"got {self.update_rate_hz!r}")
 
     @property

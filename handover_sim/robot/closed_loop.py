@@ -32,7 +32,6 @@ from handover_sim.robot.controller_config import ControllerConfig
 from handover_sim.physics import TIMESTEP_S
 
 __all__ = [
-    "CONTROL_DT_S",
     "LoopGains",
     "closed_loop_step",
     "desired_velocity",
@@ -40,8 +39,6 @@ __all__ = [
     "velocity_step",
 ]
 
-#: Controller step (s): the physics timestep of the model (1 kHz, the FR3's control rate).
-CONTROL_DT_S = TIMESTEP_S
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,7 +54,7 @@ class LoopGains:
     #: Velocity damping D (1/s), the same on every axis.
     velocity_damping_per_s: float
     #: Step length dt (s).
-    dt_s: float = CONTROL_DT_S
+    dt_s: float = TIMESTEP_S
 
     def __post_init__(self) -> None:
         for name in ("alpha_per_s", "position_gain_per_s", "max_velocity_mps", "velocity_damping_per_s", "dt_s"):
@@ -66,7 +63,7 @@ class LoopGains:
                 raise ValueError(f"{name} must be positive and finite, got {value!r}")
 
     @classmethod
-    def from_controller(cls, config: ControllerConfig, dt_s: float = CONTROL_DT_S) -> "LoopGains":
+    def from_controller(cls, config: ControllerConfig, dt_s: float = TIMESTEP_S) -> "LoopGains":
         return cls(
             alpha_per_s=config.alpha_per_s,
             position_gain_per_s=config.position_gain_per_s,

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from handover_sim.cli import main
-from handover_sim.robot.controller import GRIPPER_LATENCY_S
+from handover_sim.robot.gripper import GRIPPER_LATENCY_S
 
 MUST_SHOW = ["trial", "--object", "drink_can", "--participant", "P01", "--method", "force_thr",
              "--behaviour", "firm_grasp", "--seed", "7", "--json"]

@@ -48,6 +48,9 @@ from typing import Literal, Sequence
 import numpy as np
 
 __all__ = [
+    "CONFIDENCE",
+    "LOAD_FRACTION",
+    "OPPOSING_FORCE_N",
     "FirmnessResult",
     "Solver",
     "TargetFeasibility",
@@ -67,6 +70,8 @@ SOLVERS: tuple[str, ...] = ("closed_form", "cvxpy")
 OPPOSING_FORCE_N = 0.5
 #: Fraction of the load L the human must be able to support, paper: 0.5.
 LOAD_FRACTION = 0.5
+#: Confidence level c of the weight ellipsoid, paper: 0.99.
+CONFIDENCE = 0.99
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,7 +126,7 @@ def c_feasible(
     cov: Sequence[Sequence[float]] | np.ndarray,
     target_force: float,
     v_max: float,
-    confidence: float = 0.99,
+    confidence: float = CONFIDENCE,
     solver: Solver = "closed_form",
 ) -> TargetFeasibility:
     """Is ``target_force`` (N) c-feasible under ⟨mean, cov⟩ for |u| ≤ ``v_max`` (m/s)?"""
@@ -142,7 +147,7 @@ def is_firm_grasp(
     cov: Sequence[Sequence[float]] | np.ndarray,
     load: float,
     v_max: float,
-    confidence: float = 0.99,
+    confidence: float = CONFIDENCE,
     solver: Solver = "closed_form",
     *,
     load_fraction: float = LOAD_FRACTION,
@@ -151,14 +156,7 @@ def is_firm_grasp(
     """Firm grasp: every target in {0.5 L, 0.5, −0.5} N is c-feasible (paper section
     "Firm Grasp as Feasibility of Desired Outputs"); ``load`` is L (N)."""
     targets = target_forces(float(load), load_fraction, opposing_force_n)
-    if solver == "closed_form":
-        m0, m1 = float(mean[0]), float(mean[1])
-        s00, s11 = float(cov[0][0]), float(cov[1][1])
-        chi2 = chi2_quantile(confidence)
-        vm = float(v_max)
-        results = tuple(_closed_form(m0, m1, s00, s11, t, vm, chi2) for t in targets)
-    else:
-        results = tuple(c_feasible(mean, cov, t, v_max, confidence, solver) for t in targets)
+    results = tuple(c_feasible(mean, cov, t, v_max, confidence, solver) for t in targets)
     return FirmnessResult(firm=all(r.feasible for r in results), targets=results)
 
 
@@ -170,7 +168,7 @@ def robust_lp_margins(
     cov: Sequence[Sequence[float]] | np.ndarray,
     target_force: float,
     v_max: float,
-    confidence: float = 0.99,
+    confidence: float = CONFIDENCE,
 ) -> tuple[float, float, float, float]:
     """Closed-form slack (N) of the best u of each robust LP: (less U⁺, greater U⁺,
     less U⁻, greater U⁻); each LP is feasible iff its slack ≥ 0 (see module docstring)."""

@@ -8,19 +8,19 @@ from typing import Any, Literal
 
 import numpy as np
 
-from handover_sim.robot.closed_loop import CONTROL_DT_S, LoopGains
+from handover_sim.robot.closed_loop import LoopGains
 from handover_sim.policy.active_sensing.contact_model import BayesianContactModel
 from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
-from handover_sim.policy.active_sensing.firmness import FirmnessResult, chi2_quantile, is_firm_grasp
+from handover_sim.policy.active_sensing.firmness import (CONFIDENCE, LOAD_FRACTION, OPPOSING_FORCE_N, FirmnessResult,
+                                                          chi2_quantile, is_firm_grasp)
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.active_sensing.planner import PlanResult, ProbePlanner
 from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, contact_detected, series
 from handover_sim.config import check
+from handover_sim.physics import STEP_RATE_HZ, steps_per_period
 from handover_sim.policy.reach import vision_target
 
 __all__ = ["ActiveSensing", "ActiveSensingConfig", "ActiveSensingDiagnostics"]
-
-_STEP_RATE_HZ = 1.0 / CONTROL_DT_S
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,11 +45,11 @@ class ActiveSensingConfig:
     #: Firm-grasp check rate (Hz) (paper: 50 Hz).
     firmness_rate_hz: float = 50.0
     #: Confidence level c of the weight ellipsoid (paper: 0.99).
-    confidence: float = 0.99
+    confidence: float = CONFIDENCE
     #: Target 1: this fraction of the load L must be supportable (paper: 0.5).
-    target_load_fraction: float = 0.5
+    target_load_fraction: float = LOAD_FRACTION
     #: Targets 2, 3: ± this opposing force must be producible (N) (paper: 0.5 N).
-    target_opposing_force_n: float = 0.5
+    target_opposing_force_n: float = OPPOSING_FORCE_N
     #: How the robust LPs are solved: "closed_form" (fast path) or "cvxpy" (Clarabel reference).
     firmness_solver: Literal["closed_form", "cvxpy"] = "closed_form"
     #: Planner rate (Hz) (paper: 10 Hz).
@@ -69,20 +69,19 @@ class ActiveSensingConfig:
         check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
         for name in ("contact_model_rate_hz", "firmness_rate_hz", "planner_rate_hz"):
             value = getattr(self, name)
-            check(0 < value <= _STEP_RATE_HZ, name, f"must be in (0, {_STEP_RATE_HZ:g}] Hz, got {value}")
-            steps = _STEP_RATE_HZ / value
-            check(abs(steps - round(steps)) < 1e-9, name,
-                  f"must divide the {_STEP_RATE_HZ:g} Hz control loop (e.g. 1000, 200, 50, 10 Hz), got {value}")
-        per_sample = _STEP_RATE_HZ / self.contact_model_rate_hz
+            check(0 < value <= STEP_RATE_HZ, name, f"must be in (0, {STEP_RATE_HZ:g}] Hz, got {value}")
+            check(steps_per_period(value) is not None, name,
+                  f"must divide the {STEP_RATE_HZ:g} Hz control loop (e.g. 1000, 200, 50, 10 Hz), got {value}")
+        per_sample = steps_per_period(self.contact_model_rate_hz)
         check(self.window_samples >= 1, "window_samples", f"must be ≥ 1, got {self.window_samples}")
         check(self.noise_variance_n2 > 0, "noise_variance_n2", f"must be > 0 N², got {self.noise_variance_n2}")
         check(all(s > 0 for s in self.prior_std_nspm), "prior_std_nspm", f"must be > 0, got {list(self.prior_std_nspm)}")
         check(0 < self.confidence < 1, "confidence", f"must be in (0, 1), got {self.confidence}")
         check(self.target_load_fraction > 0, "target_load_fraction", f"must be > 0, got {self.target_load_fraction}")
         check(self.target_opposing_force_n > 0, "target_opposing_force_n", f"must be > 0 N, got {self.target_opposing_force_n}")
-        steps = self.horizon_s * _STEP_RATE_HZ
+        steps = self.horizon_s * STEP_RATE_HZ
         check(
-            self.horizon_s > 0 and abs(steps - round(steps)) < 1e-9 and round(steps) % round(per_sample) == 0,
+            self.horizon_s > 0 and abs(steps - round(steps)) < 1e-9 and round(steps) % per_sample == 0,
             "horizon_s",
             f"must be > 0 and a whole number of contact-model periods, got {self.horizon_s}",
         )

@@ -12,8 +12,7 @@ import numpy as np
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.policy.interface import Policy, PolicyDiagnostics, RateClock, series
 from handover_sim.config import check
-from handover_sim.physics import steps_per_period
-from handover_sim.robot.closed_loop import CONTROL_DT_S
+from handover_sim.physics import STEP_RATE_HZ, steps_per_period
 from handover_sim.policy.reach import ContactHold
 
 __all__ = ["ThresholdDiagnostics", "ThresholdPolicy", "check_rates"]
@@ -29,18 +28,14 @@ class ThresholdDiagnostics(PolicyDiagnostics):
     release_threshold_n: float = field(default=math.nan, metadata=series("release"))
 
 
-#: The control loop's rate (Hz): one policy step per simulation step.
-LOOP_RATE_HZ = 1.0 / CONTROL_DT_S
-
-
 def check_rates(cfg: Any) -> None:
     """Validate ``decision_rate_hz`` and ``release_check_rate_hz`` of a baseline config:
     each must divide the loop rate, so the component runs every n-th step exactly (a
     333 Hz check would run at irregular 3- and 4-step intervals)."""
     for name in ("decision_rate_hz", "release_check_rate_hz"):
         value = getattr(cfg, name)
-        check(steps_per_period(value, CONTROL_DT_S) is not None, name,
-              f"must divide the {LOOP_RATE_HZ:g} Hz control loop (e.g. {LOOP_RATE_HZ:g}, 500, 200, 100, 10 Hz), "
+        check(steps_per_period(value) is not None, name,
+              f"must divide the {STEP_RATE_HZ:g} Hz control loop (e.g. {STEP_RATE_HZ:g}, 500, 200, 100, 10 Hz), "
               f"got {value}")
 
 
