@@ -42,6 +42,7 @@ from handover_sim.human.motion import REACHED_RAD, Motion
 from handover_sim.human.plan import ObjectFacts, TrialDraw, draw_trial
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.profile import ParticipantProfile
+from handover_sim.human.phase import Phase
 
 __all__ = ["HumanAgent", "ObjectFacts", "TrialDraw"]
 
@@ -75,8 +76,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
         self.draw: TrialDraw | None = None
         # Sequencing: the primitive running, its phase and when that began, what follows.
         self.name = ""
-        self.phase = ""
-        self.t_phase = 0.0
+        self._phase, self._t_phase = Phase.NONE, 0.0
         self.primitive: Primitive | None = None
         self.plan: list[str] = []
         self.t0 = self.t_prev = 0.0
@@ -154,7 +154,8 @@ class HumanAgent(AimGeometry, Motion, Forces):
         """Begin primitive ``name``: it draws its values; with ``moving`` the hand also
         starts to its pre-pose (a primitive begun by a touch sets its phase itself)."""
         cls = registry.get_primitive(name)
-        self.name, self.phase, self.t_phase = name, "", t
+        self.name = name
+        self.enter(Phase.NONE, t)
         self.grope_shift = np.zeros(3)
         self.back_off = False
         if not self.sequence or self.sequence[-1] != name:
@@ -169,7 +170,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
         self.primitive.start(t)
         if moving and cls.transports:
             goal, rpy = self.goal_for(first if name == "reach" else name)
-            self.go(self.waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
+            self.go(self.waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), Phase.TRANSPORT, t)
 
     def next_primitive(self, t: float) -> None:
         """The primitive after the current one finished."""
@@ -202,9 +203,9 @@ class HumanAgent(AimGeometry, Motion, Forces):
         self._last_palm = t if palm else self._last_palm
         self._last_pads = t if pads else self._last_pads
         self._last_other = t if other else self._last_other
-        if new_touch and self.phase in ("transport", "approach", "rise") and not self.gripping:
+        if new_touch and self.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.RISE) and not self.gripping:
             self._touched(t, sense)
-        elif bumped and self.phase in ("transport", "approach") and not self.gripping:
+        elif bumped and self.phase in (Phase.TRANSPORT, Phase.APPROACH) and not self.gripping:
             self._bumped_robot(t, sense)
         self.update_grip(sense, dt)
         self.primitive.step(t, dt, sense)
@@ -225,8 +226,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
         """The hand is on its way to a grasp that pre-shapes the pads (or touched and is
         not yet closing)."""
         upcoming = self.name == "reach" and self.plan and registry.get_primitive(self.plan[0]).preshapes
-        return bool(upcoming or self.primitive.preshapes) and not self.gripping and self.phase in (
-            "transport", "approach", "paused", "react", "centre")
+        return bool(upcoming or self.primitive.preshapes) and not self.gripping and self.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED, Phase.REACT, Phase.CENTRE)
 
     # ------------------------------------------------------------------ touches
 
@@ -265,7 +265,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
                 self.aim_pos = self.aim_pos + self.grope_shift
             self.target = sense.grasp_pos_m.copy()
             self.back_off = True
-            self.phase, self.t_phase = "paused", t
+            self.enter(Phase.PAUSED, t)
 
     def _bumped_robot(self, t: float, sense: HumanSense) -> None:
         """The hand ran into the robot (a hard thing that is not the object): it draws
@@ -275,7 +275,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
             self.start_primitive(self.plan.pop(0), t, moving=False)
         self.aim_pos = self.aim_pos - np.array([0.0, 0.0, self.c.grope_step_m])
         self.target = sense.grasp_pos_m + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
-        self.phase, self.t_phase = "paused", t
+        self.enter(Phase.PAUSED, t)
 
     def palm_on_face(self, t: float, sense: HumanSense) -> None:
         """The palm touched the object's face: the primitive decides what follows."""
@@ -287,7 +287,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
     def paused(self, t: float) -> bool:
         """After an unexpected touch: still, then re-aim the primitive at the felt
         object from where the hand is. True while paused."""
-        if self.phase != "paused":
+        if self.phase != Phase.PAUSED:
             return False
         if t - self.t_phase >= self.c.touch_pause_s:
             goal, rpy = self.goal_for(self.name)
@@ -296,7 +296,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
                 back = self.target + np.array([self.c.pregrasp_clearance_m, 0.0, 0.0])
                 waypoints.insert(0, (back, self.rpy.copy(), self.draw.reach_speed_m_per_s))
                 self.back_off = False
-            self.go(waypoints, "transport", t)
+            self.go(waypoints, Phase.TRANSPORT, t)
         return True
 
     def approach(self, t: float, dt: float, sense: HumanSense) -> None:
@@ -305,11 +305,11 @@ class HumanAgent(AimGeometry, Motion, Forces):
         face → grope (re-aim)."""
         if self.paused(t):
             return
-        if self.phase == "transport":
+        if self.phase == Phase.TRANSPORT:
             if self.transport(dt):
                 self.goal = self.approach_goal()
-                self.phase, self.t_phase = "approach", t
-        elif self.phase == "approach":
+                self.enter(Phase.APPROACH, t)
+        elif self.phase == Phase.APPROACH:
             if sense.palm_n > self.c.contact_threshold_n:
                 self.palm_on_face(t, sense)
             elif self.move(self.goal, PALM_FORWARD, self.draw.approach_speed_m_per_s, dt):
@@ -322,7 +322,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
         self.pads[:] = -self.c.open_force_n
         self.gripping = False
         goal, rpy = self.goal_for(self.name)
-        self.go(self.waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), "transport", t)
+        self.go(self.waypoints_to(goal, rpy, self.draw.reach_speed_m_per_s), Phase.TRANSPORT, t)
 
     # ----------------------------------------------------------------- reporting
 
@@ -330,6 +330,20 @@ class HumanAgent(AimGeometry, Motion, Forces):
     def behaviour(self) -> str:
         """The primitive running now."""
         return self.name
+
+    @property
+    def phase(self) -> Phase:
+        """The running primitive's phase (set by `enter` only)."""
+        return self._phase
+
+    @property
+    def t_phase(self) -> float:
+        """When the phase began (s)."""
+        return self._t_phase
+
+    def enter(self, phase: Phase, t: float) -> None:
+        """The running primitive enters ``phase`` at ``t`` (the one writer of the phase)."""
+        self._phase, self._t_phase = Phase(phase), t
 
     @property
     def phase_name(self) -> str:

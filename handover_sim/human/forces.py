@@ -14,17 +14,18 @@ import numpy as np
 
 from handover_sim.human.hand import HumanSense
 from handover_sim.human.hand_model import FINGER_DAMPING_N_S_PER_M, PAD_TRAVEL_M
+from handover_sim.human.phase import Phase
 
 
 class Forces:
     """Press regulation, grip–load coupling and pad pre-shaping."""
 
-    def press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: str) -> None:
+    def press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: Phase) -> None:
         """Press along ``direction`` from where the hand touched with ``force_n``."""
         self.press_base = sense.grasp_pos_m.copy()
         self.press_dir, self.press_n, self.press_correction = direction, float(force_n), 0.0
         self.target = self.press_base + direction * (self.press_n / self.k)
-        self.phase, self.t_phase = phase, t
+        self.enter(phase, t)
 
     def regulate_press(self, felt_n: float, dt: float) -> None:
         """Target of a press: the force's spring offset plus a slow, bounded correction
@@ -53,7 +54,7 @@ class Forces:
         self.close_n = self.draw.grip_speed_m_per_s * FINGER_DAMPING_N_S_PER_M
         # Equal free closing speed of all pads: v = F / damping.
         self.pads[:] = self.close_n
-        self.phase, self.t_phase = "close", t
+        self.enter(Phase.CLOSE, t)
 
     def update_grip(self, sense: HumanSense, dt: float) -> None:
         """Grip follows the felt load with the person's margin (grip-load coupling)."""
@@ -62,7 +63,7 @@ class Forces:
         d, c = self.draw, self.c
         load = max(d.weight_estimate_n, abs(float(sense.force_on_hand_n[2])))
         wanted = min(max(d.grip_load_ratio * load / (2.0 * self.obj.friction), c.grip_min_n), c.grip_max_n)
-        if self.phase == "squeeze":
+        if self.phase == Phase.SQUEEZE:
             ramp = min(1.0, (sense.t_s - self.t_phase) / max(d.squeeze_time_s, 1e-6))
             wanted = self.close_n + (wanted - self.close_n) * ramp
         alpha = min(1.0, dt / max(c.grip_time_constant_s, 1e-6))

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from handover_sim.human.hand_model import PALM_FACE_OFFSET_M
+from handover_sim.human.phase import Phase
 
 # A waypoint is reached when the target is within this distance / angle.
 REACHED_M = 1e-4
@@ -48,10 +49,10 @@ class Motion:
         points.append((goal.copy(), rpy.copy(), speed))
         return points
 
-    def go(self, waypoints, phase: str, t: float) -> None:
+    def go(self, waypoints, phase: Phase, t: float) -> None:
         """Follow ``waypoints`` (see `transport`) in ``phase`` from ``t``."""
         self.waypoints = list(waypoints)
-        self.phase, self.t_phase = phase, t
+        self.enter(phase, t)
 
     def move(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> bool:
         """Rate-limited target motion toward (goal, rpy); True when there."""

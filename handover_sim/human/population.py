@@ -167,20 +167,37 @@ def parse_population(data: Any, *, file: str, library: BehaviourLibrary) -> Popu
     for key in sorted(allowed - optional):
         if key not in data:
             raise ConfigError("missing section", file=file, field=key)
+    arm = _parse_arm(_table(data, "arm", file), file=file, library=library)
+    placement = _parse_placement(_table(data, "placement", file), file=file)
+    styles = {kind: _parse_styles(data[kind], kind, owned, file=file, library=library, sections=sections)
+              for kind, owned in (("exploration_style", ("p_touch_from_below", "p_lateral_push", "p_explore_again")),
+                                  ("pull_style", ("p_pull",)))}
+    params = {section: _parse_params(_table(data, section, file), section, cls, file=file, library=library)
+              for section, cls in sections.items() if section in data}  # absent: the primitive's defaults
+    return PopulationModel(source=file, arm=arm, placement=placement, exploration_styles=styles["exploration_style"],
+                           pull_styles=styles["pull_style"], params=params)
 
-    arm_table = _table(data, "arm", file)
-    arm_names = [f.name for f in fields(ArmParams)]
-    extra = sorted(set(arm_table) - set(arm_names))
-    if extra:
-        raise ConfigError(f"unknown key(s) {extra}; allowed: {arm_names}", file=file, field=f"arm.{extra[0]}")
-    arm = {name: _dist(arm_table.get(name), file=file, field=f"arm.{name}",
-                       within=tuple(getattr(library.arm, name).as_list())) for name in arm_names}
 
-    placement = _table(data, "placement", file)
-    extra = sorted(set(placement) - {f.name for f in fields(Placement)})
+def _only_keys(table: dict[str, Any], names: list[str], *, file: str, prefix: str) -> None:
+    """Refuse a key of ``table`` (the section ``prefix``) not among ``names``."""
+    extra = sorted(set(table) - set(names))
     if extra:
-        raise ConfigError(f"unknown key(s) {extra}", file=file, field=f"placement.{extra[0]}")
-    dists = placement.get("shoulder_offset_m")
+        raise ConfigError(f"unknown key(s) {extra}; allowed: {names}", file=file, field=f"{prefix}.{extra[0]}")
+
+
+def _parse_arm(table: dict[str, Any], *, file: str, library: BehaviourLibrary) -> dict[str, Any]:
+    """``[arm]``: a distribution per `ArmParams` field, within the library's bounds."""
+    names = [f.name for f in fields(ArmParams)]
+    _only_keys(table, names, file=file, prefix="arm")
+    return {name: _dist(table.get(name), file=file, field=f"arm.{name}",
+                        within=tuple(getattr(library.arm, name).as_list())) for name in names}
+
+
+def _parse_placement(table: dict[str, Any], *, file: str) -> dict[str, Any]:
+    """``[placement]``: the shoulder's offset distributions (x > 0, within reach of the
+    handover point) and the hand's rest offset."""
+    _only_keys(table, [f.name for f in fields(Placement)], file=file, prefix="placement")
+    dists = table.get("shoulder_offset_m")
     if not (isinstance(dists, list) and len(dists) == 3):
         raise ConfigError("expected three distributions [x, y, z]", file=file, field="placement.shoulder_offset_m")
     limit = MAX_SHOULDER_DISTANCE_M
@@ -193,72 +210,66 @@ def parse_population(data: Any, *, file: str, library: BehaviourLibrary) -> Popu
     if farthest > limit:
         raise ConfigError(f"can place the shoulder {farthest:.3g} m from the handover point; allowed ≤ {limit} m",
                           file=file, field="placement.shoulder_offset_m")
-    rest = placement.get("rest_offset_m")
+    rest = table.get("rest_offset_m")
     if not (isinstance(rest, list) and len(rest) == 3 and all(_number(c) for c in rest)):
         raise ConfigError(f"expected [x, y, z] in m, got {rest!r}", file=file, field="placement.rest_offset_m")
+    return {"shoulder_offset_m": shoulder, "rest_offset_m": rest}
 
+
+def _parse_styles(entries: Any, kind: str, owned: tuple[str, ...], *, file: str, library: BehaviourLibrary,
+                  sections: dict[str, type]) -> list[dict[str, Any]]:
+    """``[[exploration_style]]`` / ``[[pull_style]]``: named, weighted styles, each with
+    the tendencies its kind ``owned`` and overrides ``section.field`` of the primitives'
+    parameters."""
+    if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
+        raise ConfigError("expected an array of tables [[…]]", file=file, field=kind)
     tendency_names = {f.name for f in fields(Tendencies)}
-    styles = {}
-    for kind, owned in (("exploration_style", ("p_touch_from_below", "p_lateral_push", "p_explore_again")),
-                        ("pull_style", ("p_pull",))):
-        entries = data[kind]
-        if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
-            raise ConfigError("expected an array of tables [[…]]", file=file, field=kind)
-        parsed = []
-        for i, entry in enumerate(entries):
-            where = f"{kind}[{i}]"
-            if not isinstance(entry.get("name"), str):
-                raise ConfigError("missing 'name' (a string)", file=file, field=where)
-            w = entry.get("weight")
-            if not _number(w) or w <= 0:
-                raise ConfigError(f"weight must be a number > 0, got {w!r}", file=file, entry=entry["name"],
-                                  field=f"{where}.weight")
-            style = {"name": entry["name"], "weight": w}
-            for key in owned:
-                style[key] = _dist(entry.get(key), file=file, field=f"{where}.{key}", within=(0.0, 1.0))
-            for key, value in entry.items():
-                if key in ("name", "weight") or key in owned:
-                    continue
-                if key in tendency_names:
-                    raise ConfigError(f"'{key}' belongs to the other style kind", file=file, field=f"{where}.{key}")
-                section, _, param = key.partition(".")
-                if section not in sections or param not in {f.name for f in fields(sections[section])}:
-                    raise ConfigError(f"unknown override '{key}' (use 'section.field')", file=file, field=f"{where}.{key}")
-                bounds = getattr(library.params[section], param)
-                style[key] = _dist(value, file=file, field=f"{where}.{key}", within=(bounds.lo, bounds.hi))
-            parsed.append(style)
-        styles[kind] = parsed
+    parsed = []
+    for i, entry in enumerate(entries):
+        where = f"{kind}[{i}]"
+        if not isinstance(entry.get("name"), str):
+            raise ConfigError("missing 'name' (a string)", file=file, field=where)
+        w = entry.get("weight")
+        if not _number(w) or w <= 0:
+            raise ConfigError(f"weight must be a number > 0, got {w!r}", file=file, entry=entry["name"],
+                              field=f"{where}.weight")
+        style = {"name": entry["name"], "weight": w}
+        for key in owned:
+            style[key] = _dist(entry.get(key), file=file, field=f"{where}.{key}", within=(0.0, 1.0))
+        for key, value in entry.items():
+            if key in ("name", "weight") or key in owned:
+                continue
+            if key in tendency_names:
+                raise ConfigError(f"'{key}' belongs to the other style kind", file=file, field=f"{where}.{key}")
+            section, _, param = key.partition(".")
+            if section not in sections or param not in {f.name for f in fields(sections[section])}:
+                raise ConfigError(f"unknown override '{key}' (use 'section.field')", file=file, field=f"{where}.{key}")
+            bounds = getattr(library.params[section], param)
+            style[key] = _dist(value, file=file, field=f"{where}.{key}", within=(bounds.lo, bounds.hi))
+        parsed.append(style)
+    return parsed
 
-    params: dict[str, dict[str, dict[str, Any]]] = {}
-    for section, cls in sections.items():
-        if section not in data:
-            continue  # an optional section: the primitive's defaults
-        table = _table(data, section, file)
-        names = [f.name for f in fields(cls)]
-        extra = sorted(set(table) - set(names))
-        if extra:
-            raise ConfigError(f"unknown key(s) {extra}; allowed: {names}", file=file, field=f"{section}.{extra[0]}")
-        params[section] = {}
-        for name in names:
-            where = f"{section}.{name}"
-            spec = table.get(name)
-            if not isinstance(spec, dict) or set(spec) != {"centre", "half_width"}:
-                raise ConfigError(f"expected {{centre = <distribution>, half_width = <number>}}, got {spec!r}",
-                                  file=file, field=where)
-            bounds = getattr(library.params[section], name)
-            centre = _dist(spec["centre"], file=file, field=f"{where}.centre", within=(bounds.lo, bounds.hi))
-            hw = spec["half_width"]
-            if not _number(hw) or hw < 0:
-                raise ConfigError(f"half_width must be a number ≥ 0, got {hw!r}", file=file, field=f"{where}.half_width")
-            params[section][name] = {"centre": centre, "half_width": hw}
-    return PopulationModel(
-        source=file,
-        arm=arm,
-        placement={"shoulder_offset_m": shoulder, "rest_offset_m": rest},
-        exploration_styles=styles["exploration_style"],
-        pull_styles=styles["pull_style"],
-        params=params,
-    )
+
+def _parse_params(table: dict[str, Any], section: str, cls: type, *, file: str,
+                  library: BehaviourLibrary) -> dict[str, dict[str, Any]]:
+    """One primitive's section: per field, a distribution of the person's sub-range
+    centre (within the library's bounds) and its half width."""
+    names = [f.name for f in fields(cls)]
+    _only_keys(table, names, file=file, prefix=section)
+    out = {}
+    for name in names:
+        where = f"{section}.{name}"
+        spec = table.get(name)
+        if not isinstance(spec, dict) or set(spec) != {"centre", "half_width"}:
+            raise ConfigError(f"expected {{centre = <distribution>, half_width = <number>}}, got {spec!r}",
+                              file=file, field=where)
+        bounds = getattr(library.params[section], name)
+        centre = _dist(spec["centre"], file=file, field=f"{where}.centre", within=(bounds.lo, bounds.hi))
+        hw = spec["half_width"]
+        if not _number(hw) or hw < 0:
+            raise ConfigError(f"half_width must be a number ≥ 0, got {hw!r}", file=file, field=f"{where}.half_width")
+        out[name] = {"centre": centre, "half_width": hw}
+    return out
 
 
 def _quota(styles: list[dict[str, Any]], count: int, rng: np.random.Generator) -> list[dict[str, Any]]:

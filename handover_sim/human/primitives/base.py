@@ -32,6 +32,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_sim.human.aim import INTO_FACE, PALM_FORWARD
+from handover_sim.human.phase import Phase
 
 
 class Primitive:
@@ -78,7 +79,7 @@ class Primitive:
 
     def on_palm_face(self, t: float, sense: Any) -> None:
         """The palm touched the object's front face (``faces_front`` primitives)."""
-        self.agent.press(t, sense, INTO_FACE, self.agent.c.palm_touch_force_n, "press")
+        self.agent.press(t, sense, INTO_FACE, self.agent.c.palm_touch_force_n, Phase.PRESS)
 
     def on_palm_up_touch(self, t: float, sense: Any, from_above: bool) -> bool:
         """The upturned palm touched the object (``from_above``: pressed down on it);

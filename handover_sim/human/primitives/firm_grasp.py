@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from handover_sim.human.aim import INTO_FACE
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive, pull_or_hold
 from handover_sim.human.range import Range
 
@@ -53,12 +54,12 @@ class FirmGrasp(Primitive):
         """Light touch, then grasp where touched."""
         a = self.agent
         a.goal = a.adjusted_grasp(sense)
-        a.press(t, sense, INTO_FACE, a.c.palm_touch_force_n, "react")
+        a.press(t, sense, INTO_FACE, a.c.palm_touch_force_n, Phase.REACT)
 
     def on_palm_up_touch(self, t, sense, from_above) -> bool:
         # Leaving a touch from below to grasp: the object the robot lowers onto the
         # upturned palm is where the person just felt it, so the hand goes on around.
-        return self.agent.phase == "transport"
+        return self.agent.phase == Phase.TRANSPORT
 
     def next(self) -> str:
         return pull_or_hold(self.agent)
@@ -71,10 +72,10 @@ class FirmGrasp(Primitive):
         a = self.agent
         c = a.c
         thr = c.contact_threshold_n
-        if a.phase in ("transport", "approach", "paused"):
+        if a.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
             a.approach(t, dt, sense)
             return
-        if a.phase == "react":
+        if a.phase == Phase.REACT:
             # The object is in the hand: after the reaction time the fingers close, the
             # hand centring sideways on the object while they do; a grasp height farther
             # than ``close_in_place_m`` from the touch is reached first by sliding.
@@ -82,17 +83,17 @@ class FirmGrasp(Primitive):
                 if abs(float(a.goal[2] - a.press_base[2])) <= c.close_in_place_m:
                     a.begin_close(t)
                 else:
-                    a.phase, a.t_phase = "centre", t
+                    a.enter(Phase.CENTRE, t)
             a.regulate_press(sense.palm_n, dt)
             return
-        if a.phase == "centre":
+        if a.phase == Phase.CENTRE:
             # Still for a moment, then slide lightly over the face to the grasp point
             # chosen at the touch (the person does not chase a yielding object), then close.
             if t - a.t_phase >= c.touch_pause_s and a.slide_to_goal(dt):
                 a.begin_close(t)
             a.regulate_press(sense.palm_n, dt)
             return
-        if a.phase == "close":
+        if a.phase == Phase.CLOSE:
             a.slide_to_goal(dt)
             a.regulate_press(sense.palm_n, dt)
             if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
@@ -102,17 +103,17 @@ class FirmGrasp(Primitive):
                 a.wide_open = True
                 a.goal = a.press_base.copy()
                 a.goal[2] = max(a.goal[2] - 0.5 * c.grope_step_m, a.aim_pos[2] + a.band()[0])
-                a.phase, a.t_phase = "centre", t
+                a.enter(Phase.CENTRE, t)
             elif sense.thumb_n > thr and sense.finger_n > thr:
                 # Gripped: stop pressing, hold the hand where it is.
                 a.gripping = True
                 a.grip_n = a.close_n
                 a.target = sense.grasp_pos_m.copy()
-                a.phase, a.t_phase = "squeeze", t
+                a.enter(Phase.SQUEEZE, t)
             elif t - a.t_phase > c.close_timeout_s:
                 a.regrope(t)
-        elif a.phase == "squeeze":
+        elif a.phase == Phase.SQUEEZE:
             if t - a.t_phase >= a.draw.squeeze_time_s:
-                a.phase, a.t_phase = "dwell", t
-        elif a.phase == "dwell" and t - a.t_phase >= a.draw.grasp_dwell_s:
+                a.enter(Phase.DWELL, t)
+        elif a.phase == Phase.DWELL and t - a.t_phase >= a.draw.grasp_dwell_s:
             a.next_primitive(t)

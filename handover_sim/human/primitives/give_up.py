@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.range import Range
 
@@ -24,7 +25,7 @@ class GiveUp(Primitive):
     draw_rank = 3
 
     def start(self, t) -> None:
-        self.agent.phase = "still"
+        self.agent.enter(Phase.STILL, t)
 
     def step(self, t, dt, sense) -> None:
         return

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive, pull_or_hold
 from handover_sim.human.range import Range
 
@@ -24,7 +25,7 @@ class Hold(Primitive):
     def start(self, t) -> None:
         a = self.agent
         self.duration = math.inf if a.override == "firm_grasp" else self.params.dwell_s.draw(a.rng)
-        a.phase = "still"
+        a.enter(Phase.STILL, t)
 
     def next(self) -> str:
         return pull_or_hold(self.agent)

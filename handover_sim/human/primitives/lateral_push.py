@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handover_sim.human.aim import INTO_FACE
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.range import Range
 
@@ -41,18 +42,18 @@ class LateralPush(Primitive):
         self.push_n = self.params.force_n.draw(a.rng)
 
     def on_palm_face(self, t, sense) -> None:
-        self.agent.press(t, sense, INTO_FACE, self.push_n, "press")
+        self.agent.press(t, sense, INTO_FACE, self.push_n, Phase.PRESS)
 
     def step(self, t, dt, sense) -> None:
         a = self.agent
-        if a.phase in ("transport", "approach", "paused"):
+        if a.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
             a.approach(t, dt, sense)
             return
-        if a.phase == "press":
+        if a.phase == Phase.PRESS:
             a.regulate_press(sense.palm_n, dt)
             if t - a.t_phase >= self.duration:
                 a.goal = a.target + np.array([a.c.pregrasp_clearance_m, 0.0, 0.0])
-                a.phase, a.t_phase = "retreat", t
-        elif a.phase == "retreat":
+                a.enter(Phase.RETREAT, t)
+        elif a.phase == Phase.RETREAT:
             if a.move(a.goal, a.rpy, a.draw.reach_speed_m_per_s, dt):
                 a.next_primitive(t)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from handover_sim.human.aim import UP
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.range import Range
 
@@ -54,7 +55,7 @@ class TouchFromBelow(Primitive):
 
     def on_palm_up_touch(self, t, sense, from_above) -> bool:
         if from_above:
-            self.agent.press(t, sense, UP, self.preload_n, "press")
+            self.agent.press(t, sense, UP, self.preload_n, Phase.PRESS)
         return from_above
 
     def step(self, t, dt, sense) -> None:
@@ -62,23 +63,23 @@ class TouchFromBelow(Primitive):
         c = a.c
         if a.paused(t):
             return
-        if a.phase == "transport":
+        if a.phase == Phase.TRANSPORT:
             if a.transport(dt):
                 b = a.below_prepose()
                 a.goal = b + np.array([0.0, 0.0, c.below_clearance_m + c.search_depth_m])
-                a.phase, a.t_phase = "rise", t
+                a.enter(Phase.RISE, t)
             return
-        if a.phase == "rise":
+        if a.phase == Phase.RISE:
             if sense.palm_n > c.contact_threshold_n:
                 a.aim_pos, a.aim_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
-                a.press(t, sense, UP, self.preload_n, "press")
+                a.press(t, sense, UP, self.preload_n, Phase.PRESS)
             elif a.move(a.goal, a.palm_up(), a.draw.approach_speed_m_per_s, dt):
                 a.regrope(t)
-        elif a.phase == "press":
+        elif a.phase == Phase.PRESS:
             a.regulate_press(sense.palm_n, dt)
             if t - a.t_phase >= self.duration:
                 a.goal = a.target - np.array([0.0, 0.0, 0.05])
-                a.phase, a.t_phase = "retreat", t
-        elif a.phase == "retreat":
+                a.enter(Phase.RETREAT, t)
+        elif a.phase == Phase.RETREAT:
             if a.move(a.goal, a.rpy, a.draw.reach_speed_m_per_s, dt):
                 a.next_primitive(t)

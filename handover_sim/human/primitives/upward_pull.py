@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from handover_sim.human.phase import Phase
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.range import Range
 
@@ -58,7 +59,7 @@ class UpwardPull(Primitive):
         # First guess of the lift for the pull force; the regulation corrects it.
         self.lift0 = max(d.pull_lift_m, self.pull_n / a.k)
         self.lift_correction = 0.0
-        a.phase = "rise"
+        a.enter(Phase.RISE, t)
 
     def step(self, t, dt, sense) -> None:
         """Lift the target so the hand pulls with ``pull_load_ratio`` × the expected
@@ -67,20 +68,20 @@ class UpwardPull(Primitive):
         a = self.agent
         c = a.c
         s = min(1.0, (t - a.t_phase) / max(self.rise_s, 1e-6))
-        if a.phase in ("rise", "pull"):
-            wanted = self.pull_n * (s if a.phase == "rise" else 1.0)
+        if a.phase in (Phase.RISE, Phase.PULL):
+            wanted = self.pull_n * (s if a.phase == Phase.RISE else 1.0)
             pulled = -float(sense.force_on_hand_n[2])
             self.lift_correction += (wanted - pulled) / a.k * dt / max(c.force_regulation_time_s, 1e-6)
-            base_lift = self.lift0 * (s if a.phase == "rise" else 1.0)
+            base_lift = self.lift0 * (s if a.phase == Phase.RISE else 1.0)
             lift = float(np.clip(base_lift + self.lift_correction, 0.0, c.pull_lift_max_m))
             self.lift_correction = lift - base_lift
             self.lift = lift
             a.target = self.pull_base + np.array([0.0, 0.0, lift])
-            if a.phase == "rise" and s >= 1.0:
-                a.phase, a.t_phase = "pull", t
-            elif a.phase == "pull" and t - a.t_phase >= self.duration:
-                a.phase, a.t_phase = "lower", t
-        elif a.phase == "lower":
+            if a.phase == Phase.RISE and s >= 1.0:
+                a.enter(Phase.PULL, t)
+            elif a.phase == Phase.PULL and t - a.t_phase >= self.duration:
+                a.enter(Phase.LOWER, t)
+        elif a.phase == Phase.LOWER:
             a.target = self.pull_base + np.array([0.0, 0.0, self.lift * (1.0 - s)])
             if s >= 1.0:
                 a.next_primitive(t)
