@@ -206,7 +206,7 @@ class RobotRig:
             controller.fold_gains(state)
         step.before_physics(self._table)  # the controller's torques, the gripper's servo
         mujoco.mj_step2(self.model, self.data)
-        if self._observing and observer.map_version != state.dynamics_version:
+        if observer.map_version != state.dynamics_version and self._observing:
             observer.refresh_map(state)  # what observer.update does first
         if not ft.fault_free:
             ft.force_world()

@@ -14,6 +14,7 @@ from handover_sim.human.agent import HumanAgent
 from handover_sim.human.plan import ObjectFacts
 from handover_sim.human.hand import HumanSense
 from handover_sim.human.hand_model import PAD_TRAVEL_M
+from handover_sim.human.phase import Phase
 from handover_sim.objects import get_object
 from tests.human.robot_probe import ProbeTrial
 
@@ -160,7 +161,7 @@ def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_gras
     hand = np.array([0.55, 0.0, 0.85])
     agent.rpy = agent.palm_up()
     agent.start_primitive("firm_grasp", 0.5)
-    assert agent.phase == "transport"
+    assert agent.phase is Phase.TRANSPORT and agent.phase == "transport"
     touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
     agent.step(0.501, touch)
     assert agent.phase == "transport"
@@ -182,3 +183,18 @@ def test_step_command_sets_every_field_like_the_constructor(person, library):
         np.testing.assert_array_equal(getattr(command, f.name), getattr(reference, f.name))
     assert command.target_pos_m is not agent.target and command.pad_force_n is not agent.pads
     assert set(vars(command)) == {f.name for f in fields(HandCommand)}
+
+
+def test_the_phase_is_entered_never_assigned(person, library):
+    """A primitive's phase changes only through `HumanAgent.enter` (typed, one writer)."""
+    agent = _agent(person, library, 0, behaviour="firm_grasp")
+    agent.start_primitive("firm_grasp", 0.5)
+    with pytest.raises(AttributeError):
+        agent.phase = "squeeze"
+    with pytest.raises(AttributeError):
+        agent.t_phase = 1.0
+    agent.enter(Phase.SQUEEZE, 0.7)
+    assert (agent.phase, agent.t_phase, agent.phase_name) == (Phase.SQUEEZE, 0.7, "firm_grasp.squeeze")
+    with pytest.raises(ValueError):
+        agent.enter("squeze", 0.8)  # not a phase
+

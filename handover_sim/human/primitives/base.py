@@ -21,7 +21,8 @@ One instance runs one occurrence of the primitive: ``start`` draws its values (t
 agent's ``rng``, in a fixed order: part of the trial's result) and ``step`` advances
 it; touches during its approach are handed to ``on_palm_face`` / ``on_palm_up_touch``.
 It drives the hand only through the agent's motion and force methods
-(`handover_sim.human.motion`, `handover_sim.human.forces`).
+(`handover_sim.human.motion`, `handover_sim.human.forces`) and moves between its phases
+(`handover_sim.human.phase.Phase`) with the agent's ``enter`` (the phase is read-only).
 """
 
 from __future__ import annotations
