@@ -42,7 +42,7 @@ from handover_sim.human.motion import REACHED_RAD, Motion
 from handover_sim.human.plan import ObjectFacts, TrialDraw, draw_trial
 from handover_sim.human.primitives.base import Primitive
 from handover_sim.human.profile import ParticipantProfile
-from handover_sim.human.phase import Phase
+from handover_sim.human.phase import PHASES, Phase, PhaseName
 
 __all__ = ["HumanAgent", "ObjectFacts", "TrialDraw"]
 
@@ -332,7 +332,7 @@ class HumanAgent(AimGeometry, Motion, Forces):
         return self.name
 
     @property
-    def phase(self) -> Phase:
+    def phase(self) -> PhaseName:
         """The running primitive's phase (set by `enter` only)."""
         return self._phase
 
@@ -341,9 +341,11 @@ class HumanAgent(AimGeometry, Motion, Forces):
         """When the phase began (s)."""
         return self._t_phase
 
-    def enter(self, phase: Phase, t: float) -> None:
-        """The running primitive enters ``phase`` at ``t`` (the one writer of the phase)."""
-        self._phase, self._t_phase = Phase(phase), t
+    def enter(self, phase: PhaseName, t: float) -> None:
+        """The running primitive enters ``phase`` (a `Phase`) at ``t`` (the one writer of the phase)."""
+        if phase not in PHASES:
+            raise ValueError(f"unknown phase {phase!r}; known: {sorted(PHASES)}")
+        self._phase, self._t_phase = phase, t
 
     @property
     def phase_name(self) -> str:

@@ -14,13 +14,13 @@ import numpy as np
 
 from handover_sim.human.hand import HumanSense
 from handover_sim.human.hand_model import FINGER_DAMPING_N_S_PER_M, PAD_TRAVEL_M
-from handover_sim.human.phase import Phase
+from handover_sim.human.phase import Phase, PhaseName
 
 
 class Forces:
     """Press regulation, grip–load coupling and pad pre-shaping."""
 
-    def press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: Phase) -> None:
+    def press(self, t: float, sense: HumanSense, direction: np.ndarray, force_n: float, phase: PhaseName) -> None:
         """Press along ``direction`` from where the hand touched with ``force_n``."""
         self.press_base = sense.grasp_pos_m.copy()
         self.press_dir, self.press_n, self.press_correction = direction, float(force_n), 0.0

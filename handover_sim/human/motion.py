@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from handover_sim.human.hand_model import PALM_FACE_OFFSET_M
-from handover_sim.human.phase import Phase
+from handover_sim.human.phase import PhaseName
 
 # A waypoint is reached when the target is within this distance / angle.
 REACHED_M = 1e-4
@@ -49,7 +49,7 @@ class Motion:
         points.append((goal.copy(), rpy.copy(), speed))
         return points
 
-    def go(self, waypoints, phase: Phase, t: float) -> None:
+    def go(self, waypoints, phase: PhaseName, t: float) -> None:
         """Follow ``waypoints`` (see `transport`) in ``phase`` from ``t``."""
         self.waypoints = list(waypoints)
         self.enter(phase, t)

@@ -161,7 +161,7 @@ def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_gras
     hand = np.array([0.55, 0.0, 0.85])
     agent.rpy = agent.palm_up()
     agent.start_primitive("firm_grasp", 0.5)
-    assert agent.phase is Phase.TRANSPORT and agent.phase == "transport"
+    assert agent.phase == Phase.TRANSPORT == "transport"
     touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
     agent.step(0.501, touch)
     assert agent.phase == "transport"
@@ -195,6 +195,6 @@ def test_the_phase_is_entered_never_assigned(person, library):
         agent.t_phase = 1.0
     agent.enter(Phase.SQUEEZE, 0.7)
     assert (agent.phase, agent.t_phase, agent.phase_name) == (Phase.SQUEEZE, 0.7, "firm_grasp.squeeze")
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="unknown phase 'squeze'"):
         agent.enter("squeze", 0.8)  # not a phase
 
