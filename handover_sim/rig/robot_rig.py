@@ -80,6 +80,10 @@ class RobotRig:
                                self.observer)
         self._table = self._step.table
         self._peaks = self._step.peaks
+        # The components' arrays each step's observation copies: fixed (never rebound),
+        # so held here once instead of looked up through the components every step.
+        self._reference, self._desired = self.controller.reference, self.controller.desired_velocity
+        self._force = self.observer.force
         self._observing = False
         # Λ_t as the observations show it: one read-only copy per dynamics refresh.
         self._mass_version, self._mass = -1, None
@@ -232,13 +236,13 @@ class RobotRig:
         latency); after it, the arm holds and later commands change nothing."""
         if self.released:
             return
-        reference = command.reference_m
-        clipped = step.clip_target(self._table, reference)  # into controller.target
-        if clipped < 0:  # not a 3-vector: numpy's own broadcasting (and its errors), then again
-            reference = np.broadcast_to(np.asarray(reference, dtype=float), (3,))
-            clipped = step.clip_target(self._table, reference)
-        if clipped:  # the wrist is at its reach or near it: the exact test decides
-            self.limits.within_reach(self.controller.target)
+        clipped = step.clip_target(self._table, command.reference_m)  # into controller.target
+        if clipped:
+            if clipped < 0:  # not a 3-vector: numpy's own broadcasting (and its errors), then again
+                reference = np.broadcast_to(np.asarray(command.reference_m, dtype=float), (3,))
+                clipped = step.clip_target(self._table, reference)
+            if clipped:  # the wrist is at its reach or near it: the exact test decides
+                self.limits.within_reach(self.controller.target)
         if command.release:
             self.released = True
             self.controller.set_target(self.state.position.copy())
@@ -311,7 +315,6 @@ class RobotRig:
         state = self.state
         if self._mass_version != state.dynamics_version:
             self._share_mass()
-        controller = self.controller
-        return observation_of(time_s, state.position.copy(), state.velocity.copy(), controller.reference.copy(),
-                              controller.desired_velocity.copy(), self.observer.force.copy(), self.load_n,
-                              hand_position_m, self._mass, self.handover_offset_m)
+        return observation_of(time_s, state.position.copy(), state.velocity.copy(), self._reference.copy(),
+                              self._desired.copy(), self._force.copy(), self.load_n, hand_position_m, self._mass,
+                              self.handover_offset_m)
