@@ -23,6 +23,11 @@ from handover_sim.policy.reach import vision_target
 __all__ = ["ActiveSensing", "ActiveSensingConfig", "ActiveSensingDiagnostics"]
 
 
+#: Longest prediction horizon accepted (s): a validity bound, not a tuned value (20× the
+#: paper's 0.25 s; the planner predicts every step of it, so a huge one would not fit in memory).
+MAX_HORIZON_S = 5.0
+
+
 @dataclass(frozen=True, kw_only=True)
 class ActiveSensingConfig:
     """Parameters of ActiveSensing (paper sections "A Bayesian Linear Model of Contact",
@@ -79,12 +84,11 @@ class ActiveSensingConfig:
         check(0 < self.confidence < 1, "confidence", f"must be in (0, 1), got {self.confidence}")
         check(self.target_load_fraction > 0, "target_load_fraction", f"must be > 0, got {self.target_load_fraction}")
         check(self.target_opposing_force_n > 0, "target_opposing_force_n", f"must be > 0 N, got {self.target_opposing_force_n}")
+        check(math.isfinite(self.horizon_s) and 0 < self.horizon_s <= MAX_HORIZON_S, "horizon_s",
+              f"must be in (0, {MAX_HORIZON_S:g}] s, got {self.horizon_s}")
         steps = self.horizon_s * STEP_RATE_HZ
-        check(
-            self.horizon_s > 0 and abs(steps - round(steps)) < 1e-9 and round(steps) % per_sample == 0,
-            "horizon_s",
-            f"must be > 0 and a whole number of contact-model periods, got {self.horizon_s}",
-        )
+        check(abs(steps - round(steps)) < 1e-9 and per_sample <= round(steps) and round(steps) % per_sample == 0,
+              "horizon_s", f"must be a whole number (≥ 1) of contact-model periods, got {self.horizon_s}")
         check(self.n_candidates >= 1, "n_candidates", f"must be ≥ 1, got {self.n_candidates}")
         check(self.candidate_range_m >= 0, "candidate_range_m", f"must be ≥ 0 m, got {self.candidate_range_m}")
         check(self.regularization_per_m >= 0, "regularization_per_m", f"must be ≥ 0, got {self.regularization_per_m}")
