@@ -219,6 +219,8 @@ def test_compiled_step_is_the_components_kernels_one_by_one(ft):
 
 
 def test_observation_copies_what_changes_and_shares_read_only_what_does_not(rig):
+    tcp = rig.state.position.copy()
+    rig.start_handover(part_centre_m=tcp, hand_position_m=tcp + 0.3, box_centre_m=tcp)  # the camera sees the hand
     rig.begin_step()
     first = rig.observe(0.001, rig.state.position + 0.3)
     rig.end_step()
