@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from handover_sim.experiment.plan import stable_id
-from handover_sim.experiment.store import package_versions
+from handover_sim.versions import package_versions
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.result import TrialResult
 

@@ -21,7 +21,7 @@ TARGETS: dict[str, tuple[str, str]] = {
               "handover_sim.bench.store:run"),
     "scale": ("a 10^3/10^4/10^5-trial sweep of synthetic rows: planning, peak memory, part files, report",
               "handover_sim.bench.scale:run"),
-    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.viz.recording:bench"),
+    "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.bench.recording:run"),
 }
 
 

@@ -28,10 +28,10 @@ import mujoco
 import numpy as np
 
 from handover_sim.errors import HandoverSimError, TrialTimeout
-from handover_sim.experiment.protocol import TrialSettings
+from handover_sim.trial.spec import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
-from handover_sim.robot.rig import RobotRig
+from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.trial.result import TrialResult
 
 __all__ = ["CONTACT_FORCE_N", "LabelWindow", "OBJECT_LOST_M", "OutcomeWatch", "crash_reason", "crashed"]

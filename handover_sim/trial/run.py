@@ -16,18 +16,16 @@ import json
 import logging
 import signal
 import threading
-from pathlib import Path
 from typing import Any, Iterator
 
 from handover_sim.errors import TrialTimeout
-from handover_sim.experiment.store import package_versions
 from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.frame import Recorder
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
 from handover_sim.trial.outcome import crash_reason, crashed
 from handover_sim.trial.result import TrialResult
-from handover_sim.viz.recorder import TrialRecorder
+from handover_sim.versions import package_versions
 
 __all__ = ["error_row", "run_trial", "run_trial_row", "trial_row", "wall_limit"]
 
@@ -67,13 +65,10 @@ def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult
         return Trial(job).run(recorder)
 
 
-def run_trial_row(job: TrialJob, *, recordings_dir: Path | None = None, record: str = "none",
-                  recorder: Recorder | None = None) -> dict[str, Any]:
-    """Run one trial and return its results-table row; never raises for one bad trial
-    (only for an interruption, KeyboardInterrupt). `recorder`: one to attach instead of
-    a rerun recording (the dataset's)."""
-    if recorder is None and recordings_dir is not None and record != "none":
-        recorder = TrialRecorder(recordings_dir, keep="all" if record == "all" else "failed")
+def run_trial_row(job: TrialJob, *, recorder: Recorder | None = None) -> dict[str, Any]:
+    """Run one trial (fed to ``recorder`` if given: a rerun recording, the dataset's) and
+    return its results-table row; never raises for one bad trial (only for an
+    interruption, KeyboardInterrupt)."""
     try:
         result = run_trial(job, recorder=recorder)
     except (Exception, SystemExit, TrialTimeout) as err:  # one broken trial must not end a batch

@@ -4,7 +4,7 @@ its row's sim_error with the reason; the limit's default changes no fingerprint.
 import time
 
 from handover_sim.experiment.plan import resolve_job
-from handover_sim.experiment.protocol import WALL_LIMIT_S, TrialSettings, TrialSpec
+from handover_sim.trial.spec import WALL_LIMIT_S, TrialSettings, TrialSpec
 from handover_sim.trial.fingerprint import job_fingerprints, settings_of
 from handover_sim.trial.run import run_trial_row
 

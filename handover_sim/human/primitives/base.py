@@ -21,7 +21,8 @@ One instance runs one occurrence of the primitive: ``start`` draws its values (t
 agent's ``rng``, in a fixed order: part of the trial's result) and ``step`` advances
 it; touches during its approach are handed to ``on_palm_face`` / ``on_palm_up_touch``.
 It drives the hand only through the agent's motion and force methods
-(`handover_sim.human.motion`, `handover_sim.human.forces`).
+(`handover_sim.human.motion`, `handover_sim.human.forces`) and moves between its phases
+(`handover_sim.human.phase.Phase`) with the agent's ``enter`` (the phase is read-only).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_sim.human.aim import INTO_FACE, PALM_FORWARD
+from handover_sim.human.phase import Phase
 
 
 class Primitive:
@@ -78,7 +80,7 @@ class Primitive:
 
     def on_palm_face(self, t: float, sense: Any) -> None:
         """The palm touched the object's front face (``faces_front`` primitives)."""
-        self.agent.press(t, sense, INTO_FACE, self.agent.c.palm_touch_force_n, "press")
+        self.agent.press(t, sense, INTO_FACE, self.agent.c.palm_touch_force_n, Phase.PRESS)
 
     def on_palm_up_touch(self, t: float, sense: Any, from_above: bool) -> bool:
         """The upturned palm touched the object (``from_above``: pressed down on it);
