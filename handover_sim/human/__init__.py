@@ -1,4 +1,4 @@
-"""The synthetic human receiver (DESIGN.md §5): hand model (``hand_model``, ``hand``),
+"""The synthetic human receiver (docs/human.md): hand model (``hand_model``, ``hand``),
 behaviour primitives (``primitives/``, one file each, one registry), the agent that
 sequences them (``agent`` with ``plan``, ``aim``, ``motion``, ``forces``), the behaviour
 library (``behaviours``), participants (``profile``) and the population model they are

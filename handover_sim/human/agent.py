@@ -1,5 +1,5 @@
 """The synthetic human receiver's behaviour: a stochastic state machine over behaviour
-primitives (DESIGN.md §5).
+primitives (docs/human.md §3).
 
 ``HumanAgent.step`` maps what the human feels (``HumanSense``: its own contacts with the
 object, its hand pose and, while touching, the object pose) to a ``HandCommand``: the

@@ -1,4 +1,4 @@
-"""The behaviour library of the synthetic human receiver, as data (DESIGN.md §5).
+"""The behaviour library of the synthetic human receiver, as data (docs/human.md §2).
 
 ``scenarios/behaviours.toml`` is the *library*: for every primitive (registered in
 `handover_sim.human.primitives`, one file each with its parameters dataclass) the

@@ -1,4 +1,4 @@
-"""Ground truth of a handover from MuJoCo contact forces (DESIGN.md §5, "Ground truth").
+"""Ground truth of a handover from MuJoCo contact forces (docs/human.md §5, "Ground truth").
 
 Firm grasp (what the paper's video raters judged), evaluated at the release instant:
 

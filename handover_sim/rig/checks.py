@@ -226,7 +226,7 @@ def integrate_planning_model(
 def check_planning_model(horizon_s: float = 0.25, controller: ControllerConfig | None = None) -> list[CheckResult]:
     """Closed loop vs the paper's planning model for a 2 cm step in r_d, without and
     with a constant external force on the held object, for `controller` (default: the
-    DESIGN start values)."""
+    start values of docs/robot.md §2)."""
     controller = controller or ControllerConfig()
     gains = f"k {controller.position_gain_per_s:g}, D {controller.velocity_damping_per_s:g}"
     results = []

@@ -2,7 +2,7 @@
 that defines how r, u, v and q advance over one controller step.
 
 Continuous model (paper eqs. (reference-dynamics), (velocity-dynamics),
-(robot-dynamics); DESIGN §2):
+(robot-dynamics); docs/robot.md §2):
 
     ṙ = α (r_d − r),   u = clip(k (r − q), v_max),   v̇ = D (u − v) + Λ⁻¹ f,   q̇ = v.
 

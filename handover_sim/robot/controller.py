@@ -1,4 +1,4 @@
-"""The compliant Cartesian controller (DESIGN §2; paper eqs. (reference-dynamics),
+"""The compliant Cartesian controller (docs/robot.md §2; paper eqs. (reference-dynamics),
 (velocity-dynamics), (robot-dynamics)); the Franka Hand is `handover_sim.robot.gripper`.
 
 Per 1 kHz step:

@@ -1,4 +1,4 @@
-"""Parameters of the compliant Cartesian controller (DESIGN §2, paper eqs.
+"""Parameters of the compliant Cartesian controller (docs/robot.md §2, paper eqs.
 (reference-dynamics), (velocity-dynamics), (robot-dynamics)).
 
 Shared by the robot controller, which executes them, and the active-sensing planner,
@@ -22,12 +22,12 @@ class ControllerConfig:
     #: Cutoff of the reference low-pass filter (Hz); paper: 10 Hz, α = 2π·f_c.
     reference_cutoff_hz: float = 10.0
     #: Gain k of the raw desired velocity u_raw = k (r − q) (1/s); paper silent,
-    #: DESIGN start 8 1/s: a 2 cm probe saturates at v_max = 0.1 m/s after ~1 cm.
+    #: start value 8 1/s: a 2 cm probe saturates at v_max = 0.1 m/s after ~1 cm.
     position_gain_per_s: float = 8.0
-    #: Velocity bound v_max (m/s); paper silent, DESIGN start 0.1 m/s.
+    #: Velocity bound v_max (m/s); paper silent, start value 0.1 m/s.
     max_velocity_mps: float = 0.1
     #: Diagonal velocity damping D of the translational loop (1/s); paper silent,
-    #: DESIGN start 30 1/s: velocity tracking time constant 33 ms, well inside the
+    #: start value 30 1/s: velocity tracking time constant 33 ms, well inside the
     #: 0.25 s planning horizon.
     velocity_damping_per_s: float = 30.0
     #: Orientation stiffness of the PD that holds the initial gripper orientation,
@@ -54,7 +54,7 @@ class ControllerConfig:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, file: str | None = None) -> "ControllerConfig":
-        """Build from a TOML table (fields not given: the DESIGN start values above),
+        """Build from a TOML table (fields not given: the start values above),
         naming the file and field on bad input. A policy file's ``[controller]`` table
         is merged onto the policy's own default controller instead (``build_config``)."""
         return build_config(cls, data, file=file, entry="controller")
@@ -62,11 +62,11 @@ class ControllerConfig:
 
 def pilot_tuned() -> ControllerConfig:
     """The controller of the shipped policies (policies/*.toml), the one place its gains
-    are set: the DESIGN start values with D and k tuned on the pilot population.
+    are set: the start values of docs/robot.md §2 with D and k tuned on the pilot population.
 
     Tuning (pilot population only, trials with one forced behaviour, 4 pilot participants
     × toothbrush, drink can, mustard bottle, bleach cleanser; the same robot controller
-    for all three methods): DESIGN's start D = 30 1/s, k = 8 1/s let ActiveSensing
+    for all three methods): the start values D = 30 1/s, k = 8 1/s let ActiveSensing
     release only the toothbrush in firm grasps (4/16): a grasp by a 200–800 N/m arm
     resists a probe with ≈ Λ D u once the probe is held, ≈ 3 N at v_max with D = 30,
     short of 0.5 L for the heavier objects. D = 100, k = 4 (Cartesian stiffness Λ D k

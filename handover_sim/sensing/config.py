@@ -1,4 +1,4 @@
-"""The robot's sensing settings (DESIGN §3), as an experiment file's `[sensing]` tables
+"""The robot's sensing settings (docs/robot.md §4), as an experiment file's `[sensing]` tables
 would give them: `[sensing.ft]`, `[sensing.observer]`, `[sensing.camera]`.
 
 Defaults are the values every published run used, so a run without a `[sensing]`
@@ -49,10 +49,10 @@ class FTConfig:
     (`ft_site`: z along the flange axis, which in the side grasp is horizontal, world
     x at the start pose). Noise is redrawn every reading (1 kHz)."""
 
-    #: Force noise σ per sensor axis (N); ATI Gamma resolution 1/160 N, DESIGN start
+    #: Force noise σ per sensor axis (N); ATI Gamma resolution 1/160 N, start value
     #: 0.05 N on x, y covers electrical noise and vibration, 0.1 N on z.
     noise_force_n: Vector3 = (0.05, 0.05, 0.1)
-    #: Torque noise σ on each sensor axis (N·m); DESIGN start 0.0025 N·m.
+    #: Torque noise σ on each sensor axis (N·m); start value 0.0025 N·m.
     noise_torque_nm: float = 0.0025
     #: Constant force offset per sensor axis (N). Default none: the paper's sensor is
     #: taken as calibrated.
@@ -96,7 +96,7 @@ class FTConfig:
 class ObserverConfig:
     """The momentum observer that turns the F/T reading into the interaction force f."""
 
-    #: Observer gain K (1/s); DESIGN start 50 1/s (time constant 20 ms).
+    #: Observer gain K (1/s); start value 50 1/s (time constant 20 ms).
     gain_per_s: float = 50.0
 
     RANGES: ClassVar[dict[str, tuple[float, float, str]]] = {"gain_per_s": (1.0, 1000.0, "1/s")}
@@ -109,7 +109,7 @@ class ObserverConfig:
 class CameraConfig:
     """The RGB-D estimate of the human palm (RealSense L515)."""
 
-    #: Hand-position noise σ per axis (m); DESIGN start 1 cm.
+    #: Hand-position noise σ per axis (m); start value 1 cm.
     noise_m: float = 0.01
     #: Latency (s): a frame reaches the policy this long after capture.
     latency_s: float = 0.05

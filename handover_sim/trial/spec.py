@@ -29,7 +29,7 @@ class TrialSettings:
 
     #: Hard cap on a trial's simulated time after the start (s).
     max_duration_s: float = 45.0
-    #: Simulated time after the release before the outcome is judged (s); DESIGN: 1 s.
+    #: Simulated time after the release before the outcome is judged (s); 1 s (docs/human.md §5).
     settle_after_release_s: float = 1.0
     #: Robot start-pose box (TCP, robot base frame). (The operational box is a robot
     #: setting: `[robot] workspace_half_extent_m`.)

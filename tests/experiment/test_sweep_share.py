@@ -74,7 +74,7 @@ def _sweep(tmp_path, text):
 def _both_ways(tmp_path, text):
     path = _sweep(tmp_path, text)
     shared, separate = ContentExecutor(), ContentExecutor()
-    new = run_sweep(path, tmp_path / "shared", executor=shared, progress=False)
+    new = run_sweep(path, tmp_path / "sharing", executor=shared, progress=False)
     old = run_sweep(path, tmp_path / "separate", executor=separate, progress=False, share_trials=False)
     return new, old, shared.ran, separate.ran
 
@@ -83,17 +83,17 @@ def test_the_base_point_runs_once_and_the_report_is_unchanged(tmp_path):
     new, old, ran, ran_before = _both_ways(tmp_path, EACH)
     assert len(ran_before) == 16 and len(set(ran_before)) == 16  # 4 points × 4 trials
     assert len(ran) == 12 and not any(t.startswith("p002/") for t in ran)  # p002 repeats p000
-    assert len(RunFolder(tmp_path / "shared").load()) == 12 and len(new) == len(old) == 16
-    meta = json.loads((tmp_path / "shared" / "sweep.json").read_text())
+    assert len(RunFolder(tmp_path / "sharing").load()) == 12 and len(new) == len(old) == 16
+    meta = json.loads((tmp_path / "sharing" / "sweep.json").read_text())
     assert meta["shares_trials"] and meta["runs"] == 12 and meta["trials"] == 16
     p002 = meta["points"][2]
     assert p002["runs"] == 0 and sorted(source for _, source, _ in p002["reads"]) == sorted(
         f"p000/{local}" for local, _, _ in p002["reads"])
     assert all("reads" not in p for i, p in enumerate(meta["points"]) if i != 2)
     # every point's rows as if run by that point, and the report the same to the figure
-    assert compare_runs(str(tmp_path / "separate"), str(tmp_path / "shared")).identical
+    assert compare_runs(str(tmp_path / "separate"), str(tmp_path / "sharing")).identical
     assert list(new["trial_id"]) == list(old["trial_id"]) and list(new["point"]) == list(old["point"])
-    summary, before = summarise_sweep(tmp_path / "shared"), summarise_sweep(tmp_path / "separate")
+    summary, before = summarise_sweep(tmp_path / "sharing"), summarise_sweep(tmp_path / "separate")
     assert summary == before and markdown(summary) == markdown(before)
     rates = {e["value"]: e["methods"]["force_thr"]["success_rate"] for e in summary["by_axis"]["trial.max_duration_s"]}
     assert set(rates) == {4.0, 3.0}
@@ -109,8 +109,8 @@ def test_a_policy_axis_shares_the_other_methods_trials(tmp_path):
     # active_sensing does not read force_thr's threshold: its two trials run at p000 only
     assert sorted(ran) == sorted([t for t in ran_before if t.startswith("p000/")]
                                  + [t for t in ran_before if t.startswith("p001/") and t.endswith("/force_thr")])
-    assert compare_runs(str(tmp_path / "separate"), str(tmp_path / "shared")).identical
-    assert summarise_sweep(tmp_path / "shared") == summarise_sweep(tmp_path / "separate")
+    assert compare_runs(str(tmp_path / "separate"), str(tmp_path / "sharing")).identical
+    assert summarise_sweep(tmp_path / "sharing") == summarise_sweep(tmp_path / "separate")
 
 
 class Interrupting(ContentExecutor):

@@ -1,4 +1,4 @@
-"""The protocol of a behaviour primitive of the synthetic human (DESIGN.md §5).
+"""The protocol of a behaviour primitive of the synthetic human (docs/human.md §2).
 
 A primitive is one class in one file of this folder, registered by name in
 `handover_sim.human.primitives` (the registry). The class declares
