@@ -100,10 +100,14 @@ def environment() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             info[name] = "not installed"
     try:
+        import numpy  # noqa: F401  (both BLAS libraries loaded, so the list does not depend on
+        import scipy.linalg  # noqa: F401  what the caller happened to import before)
         from threadpoolctl import threadpool_info
 
-        blas = [f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')}"
-                for i in threadpool_info() if i.get("user_api") == "blas"]
+        # numpy's and scipy's own OpenBLAS builds (each wheel ships one), by library.
+        blas = sorted(f"{'numpy' if 'numpy' in i.get('filepath', '') else 'scipy'}: {i.get('internal_api')} "
+                      f"{i.get('version')} {i.get('architecture')}"
+                      for i in threadpool_info() if i.get("user_api") == "blas")
         info["blas"] = "; ".join(blas) or "unknown"
     except ImportError:
         info["blas"] = "unknown (threadpoolctl not installed)"
