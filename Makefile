@@ -1,5 +1,5 @@
 # Two-command setup (see README):
-#   make protocol   create .venv from the lock file, run the paper protocol (360 trials) and print its report
+#   make protocol   create .venv from the lock file, run the paper protocol (1,200 trials) and print its report
 #   make test       create .venv from the lock file, run the default tests
 PYTHON ?= python3
 VENV := .venv

@@ -25,7 +25,7 @@ def test_every_recorded_reference_loads_with_its_columns():
     for name in ("paper", "regression"):
         table = load_reference(name)
         assert tuple(table.columns) == REFERENCE_COLUMNS
-        assert table["trial_id"].is_unique and len(table) in (90, 360)
+        assert table["trial_id"].is_unique and len(table) == {"paper": 1200, "regression": 90}[name]
         assert set(table["outcome"]) <= {"success", "premature_release", "no_release"}
 
 
