@@ -124,17 +124,23 @@ def test_ctrl_c_stops_the_command_and_its_server(recording):
     port = free_port()
     process = subprocess.Popen([sys.executable, "-m", "handover_sim.cli", "view", str(recording), "--web",
                                 "--port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: list[str] = []  # stdout as it comes: Ctrl-C is sent once the URL is printed (not
+    reader = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)  # just listening)
+    reader.start()
     try:
         deadline = time.monotonic() + 120
-        while not (_listening(port) and _servers(port)) and time.monotonic() < deadline:
+        while not (_listening(port) and _servers(port) and any("http://" in line for line in lines)) \
+                and time.monotonic() < deadline:
             assert process.poll() is None, process.communicate()
             time.sleep(0.1)
         assert _servers(port), "the server did not start"
         process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=30)
+        err = process.communicate(timeout=30)[1]
+        reader.join(timeout=10)
     finally:
         if process.poll() is None:
             process.kill()
+    out = "".join(lines)
     assert process.returncode == 0, err
     assert f"http://127.0.0.1:{port}/" in out and "stopping the web viewer" in err
     assert not _servers(port) and port_is_free(port) and port_is_free(port + 1)
