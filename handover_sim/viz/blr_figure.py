@@ -9,8 +9,7 @@ trials can replace the synthetic ones (``synthetic_panels``) without changing th
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
