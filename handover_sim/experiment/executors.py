@@ -22,11 +22,13 @@ import os
 import re
 import signal
 import socket
+import subprocess
 import sys
 import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Callable, Iterable, Iterator, Literal, Protocol, TypeVar
 
 from handover_sim.errors import ConfigError
@@ -269,6 +271,7 @@ class RayExecutor:
             raise ConfigError("--executor ray needs Ray: pip install -e '.[cluster]'", field="executor") from None
         self.workers = workers
         self.address = address
+        self._reaper: subprocess.Popen | None = None
         if address is not None:
             check_ray_address(address)
 
@@ -317,6 +320,7 @@ class RayExecutor:
         finally:
             if started:
                 ray.shutdown()
+                self._stop_reaper()
 
     def _connect(self, ray) -> bool:
         """Join `address`, or start a local instance (True: this executor started it)."""
@@ -331,8 +335,39 @@ class RayExecutor:
             return False
         # "local": always a new instance of our own, also where a Ray that ended without
         # `ray stop` left its address file behind (joining that fails).
-        ray.init(address="local", num_cpus=self.workers, include_dashboard=False)
+        # The reaper first: it lists the instance's processes as they start.
+        self._reaper = _start_reaper()
+        try:
+            ray.init(address="local", num_cpus=self.workers, include_dashboard=False)
+        except BaseException:
+            self._stop_reaper()
+            raise
         return True
+
+    def _stop_reaper(self) -> None:
+        """After `ray.shutdown()`: end the reaper's input, so it stops what is left."""
+        reaper, self._reaper = self._reaper, None
+        if reaper is None:
+            return
+        reaper.stdin.close()
+        try:
+            reaper.wait(timeout=REAPER_WAIT_S)
+        except subprocess.TimeoutExpired:
+            reaper.kill()
+
+
+#: How long the end of a run waits for the reaper to stop the instance's leftovers (s).
+REAPER_WAIT_S = 10.0
+
+
+def _start_reaper() -> subprocess.Popen | None:
+    """The watchdog of a local Ray instance (`ray_reaper.py`: stops the node's agents
+    when this process ends, also by ``kill -9``); Linux only."""
+    if not sys.platform.startswith("linux"):
+        return None
+    script = Path(__file__).with_name("ray_reaper.py")
+    return subprocess.Popen([sys.executable, "-I", str(script), str(os.getpid())], stdin=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 #: A host name or IP address in `--address HOST:PORT`.
