@@ -44,6 +44,13 @@ def _alive(pid: int) -> bool:
     return stat[stat.rindex(b")") + 2:].split()[0] != b"Z"
 
 
+def _cmdline(pid: int) -> bytes:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return b""
+
+
 def _wait_gone(pids, timeout_s: float) -> list[int]:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -65,7 +72,7 @@ def test_a_killed_driver_s_ray_processes_are_stopped_and_nothing_else():
     try:
         # The agent must show up in one of the reaper's once-a-second scans first.
         deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and b"ray::" not in Path(f"/proc/{agent}/cmdline").read_bytes():
+        while time.monotonic() < deadline and b"ray::" not in _cmdline(agent):
             time.sleep(0.05)
         time.sleep(2 * reaper_module.SCAN_S + 0.5)
         assert _alive(agent) and _alive(other) and _alive(reaper)
@@ -122,10 +129,10 @@ def test_kill_9_of_a_ray_protocol_leaves_no_ray_process(tmp_path):
             table = reaper_module._processes()
             seen.update({pid: start for pid, start in reaper_module._descendants({driver.pid}, table).items()
                          if reaper_module._is_ray(pid)})
-            agents = [pid for pid in seen if b"Agent" in Path(f"/proc/{pid}/cmdline").read_bytes()
+            agents = [pid for pid in seen if b"Agent" in _cmdline(pid)
                       ] if seen else []
-            reaping = any(b"ray_reaper" in Path(f"/proc/{pid}/cmdline").read_bytes()
-                          for pid in reaper_module._descendants({driver.pid}, table) if pid in table)
+            reaping = any(b"ray_reaper" in _cmdline(pid)
+                          for pid in reaper_module._descendants({driver.pid}, table))
             if len(agents) >= 2 and reaping:  # the node's DashboardAgent and RuntimeEnvAgent
                 break
             time.sleep(0.2)
