@@ -37,8 +37,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _env(args: argparse.Namespace) -> int:
     from handover_sim.experiment.reference import environment, lock_differences
 
+    from handover_sim import blas
+
     for key, value in environment().items():
         print(f"{key:18s} {value}")
+    print(f"{'blas kernel asked':18s} " + (f"{blas.REQUESTED} (OPENBLAS_CORETYPE; handover_sim/blas.py)" if blas.REQUESTED
+                                          else "none: OpenBLAS's own choice (see handover_sim/blas.py)"))
     differences = lock_differences()
     print("lock: the locked environment" if not differences else
           "differs from the lock:\n  " + "\n  ".join(differences))

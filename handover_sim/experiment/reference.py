@@ -120,6 +120,12 @@ def environment() -> dict[str, str]:
     return info
 
 
+#: Items of the recorded environment that are shown but do not decide whether a reference
+#: must hold: numba's target CPU (the smoke table is identical compiled for znver5,
+#: znver4 and generic x86-64, checked on this project's machine type).
+INFORMATIONAL = frozenset({"numba_target_cpu"})
+
+
 def reference_differences(name: str) -> list[str]:
     """Why this environment cannot be expected to reproduce reference ``name`` cell for
     cell: packages that differ from the lock, and every recorded item of the reference's
@@ -127,8 +133,10 @@ def reference_differences(name: str) -> list[str]:
     differs here. Empty: the reference must hold exactly.
 
     The BLAS kernel matters: the same commit and lock give different event times under
-    OPENBLAS_CORETYPE=Haswell than under the SkylakeX kernel this CPU selects (README,
-    "Reference environment"), so a reference holds only on the kernel it was made with."""
+    the Haswell and the SkylakeX kernels (README, "What moves the table"), so a reference
+    holds only on the kernel it was made with; the package asks for one kernel on every
+    x86-64 machine with AVX2 (`handover_sim.blas`). numba's target CPU is recorded but not
+    compared (`INFORMATIONAL`): znver5, znver4 and generic give the same tables."""
     differences = lock_differences()
     env_path = REFERENCE_DIR / "environment.toml"
     recorded = tomllib.loads(env_path.read_text()).get(name, {}) if env_path.is_file() else {}
@@ -136,7 +144,7 @@ def reference_differences(name: str) -> list[str]:
         return differences + [f"no recorded environment for reference {name!r} in {env_path}"]
     here = environment()
     return differences + [f"{key}: here {here.get(key, 'unknown')}, reference {value}"
-                          for key, value in recorded.items() if here.get(key) != value]
+                          for key, value in recorded.items() if key not in INFORMATIONAL and here.get(key) != value]
 
 
 def load_reference(name: str) -> pd.DataFrame:

@@ -67,3 +67,12 @@ def test_reference_differences_name_the_blas_kernel(tmp_path, monkeypatch):
     assert reference.reference_differences("same") == []
     assert reference.reference_differences("other") == [f"blas: here {here['blas']}, reference openblas 0.3.31 Haswell"]
     assert "no recorded environment" in reference.reference_differences("missing")[0]
+
+
+def test_numba_s_target_cpu_is_shown_but_not_compared(tmp_path, monkeypatch):
+    monkeypatch.setattr(reference, "REFERENCE_DIR", tmp_path)
+    monkeypatch.setattr(reference, "lock_differences", lambda lock=None: [])
+    here = reference.environment()
+    (tmp_path / "environment.toml").write_text(
+        "[cpu]\n" + "".join(f'{k} = "{v if k != "numba_target_cpu" else "znver4x"}"\n' for k, v in here.items()))
+    assert reference.reference_differences("cpu") == []
