@@ -48,7 +48,7 @@ def parse_set(items: Iterable[str] | None) -> dict[str, Any]:
             raise ConfigError(f"--set expects KEY=VALUE with a dotted KEY, got {item!r}", field="--set")
         if key in out:
             raise ConfigError(f"--set gives {key!r} twice", field="--set")
-        out[key] = parse_value(value.strip(), key=key)
+        out[key] = parse_value(value.strip(), key=f"--set {key}")
     return out
 
 

@@ -33,3 +33,14 @@ def test_apply_creates_tables_and_leaves_the_input_alone():
 def test_setting_inside_a_value_is_refused():
     with pytest.raises(ConfigError, match="is a value"):
         apply_overrides({"name": "x"}, {"name.sub": 1}, file="e.toml")
+
+
+def test_a_set_value_that_is_not_toml_is_located_at_its_set_option():
+    """Found by the property test (`--set A=`): located at `--set A`, not at a field A."""
+    import pytest
+
+    from handover_sim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not a TOML value") as err:
+        parse_set(["robot.gripper_latency_s="])
+    assert err.value.field == "--set robot.gripper_latency_s"
