@@ -59,6 +59,7 @@ from handover_sim.trial.frame import GroundTruth, Recorder, RobotFrame, StepFram
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.outcome import LabelWindow, OutcomeWatch
 from handover_sim.trial.result import TrialResult
+from handover_sim.trial.setup_share import SetupShare
 
 __all__ = ["CHECK_EVERY", "OBJECT_BODY", "DecisionPoint", "Trial"]
 
@@ -142,15 +143,20 @@ class Trial:
         return self.watch.drop
 
     # --------------------------------------------------------------------- setup
-    def setup(self) -> None:
-        """Start pose, grasp, load measurement; the human waits at rest meanwhile."""
+    def setup(self, share: SetupShare | None = None) -> None:
+        """Start pose, grasp, load measurement; the human waits at rest meanwhile.
+        ``share``: the set-ups of this trial's paired cell (`trial.setup_share`): the
+        physical part is restored from one kept there if any, else simulated and kept."""
         tcp_rotation, object_rotation = grasp_rotations(self.object.grasp.approach, self.object.grasp.yaw_deg)
         self.start_tcp = self.settings.start_pose.sample(self.rng_robot)
         self.hand.reset()
-        self.rig.set_posture(solve_posture(self.start_tcp, tcp_rotation))
-        self.rig.grasp(OBJECT_BODY, tcp_in_object_m=np.asarray(self.object.grasp.tcp_in_object_m),
-                       width_m=self.object.grasp.width_m, rotation=object_rotation)
-        self.load_n = self.rig.hold_and_measure_load()
+        if share is None or not share.restore(self):
+            self.rig.set_posture(solve_posture(self.start_tcp, tcp_rotation))
+            self.rig.grasp(OBJECT_BODY, tcp_in_object_m=np.asarray(self.object.grasp.tcp_in_object_m),
+                           width_m=self.object.grasp.width_m, rotation=object_rotation)
+            self.load_n = self.rig.hold_and_measure_load()
+            if share is not None:
+                share.keep(self)
         self.watch.grasped(self.data, self.rig.state.position)
         self._check("setup")
         # The giver knows where on its object people take it: the vision reach brings
@@ -177,12 +183,13 @@ class Trial:
             raise SimulationError(f"non-finite state during {where} at t = {self.time_s:.3f} s")
 
     # ------------------------------------------------------------------ the core
-    def run(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None) -> TrialResult:
+    def run(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None,
+            share: SetupShare | None = None) -> TrialResult:
         """Set up and run the trial with its own policy, stepped at its step period: the
         plain driver of the core (`start`, then `act` on each `advance`, then `finish`).
         `tick`, if given, is called after every step with nothing (a clock for
-        `handover-sim bench loop`; it builds no frame)."""
-        self.start(recorder, tick=tick)
+        `handover-sim bench loop`; it builds no frame); ``share``: see `setup`."""
+        self.start(recorder, tick=tick, share=share)
         policy = self.policy
         truth = policy.uses_ground_truth
         while (point := self.advance()) is not None:
@@ -192,17 +199,17 @@ class Trial:
         return self.finish()
 
     def start(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None,
-              period: int | None = None, track_labels: bool = False) -> None:
+              period: int | None = None, track_labels: bool = False, share: SetupShare | None = None) -> None:
         """Set up (start pose, grasp, load) and ready the loop. The core stops at every
         `period`-th step (default: the policy's step period, `step_period`) and at the
         first; ``track_labels`` updates the firm-grasp labeler every step from the first
         contact (as for a ground-truth policy or a recorder with ``wants_labels``), so
-        `firm_now` is exact at every step (it changes no result)."""
+        `firm_now` is exact at every step (it changes no result); ``share``: see `setup`."""
         self._wall = time.perf_counter()
         self._track_labels = track_labels or self.policy.uses_ground_truth or self._wants_labels(recorder)
         self._recorder, self._tick = recorder, tick
         try:
-            self.setup()
+            self.setup(share)
             if recorder:
                 recorder.start(self.info, self._frame(0, None, None, ()))
         except SimulationError as err:
