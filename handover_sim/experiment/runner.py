@@ -10,7 +10,7 @@ import logging
 import os
 import sys
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Iterator, Literal
 
 import pandas as pd
 from tqdm import tqdm
@@ -24,6 +24,7 @@ from handover_sim.objects.hold_check import check_user_objects
 from handover_sim.trial.fingerprint import describe_mismatch, job_fingerprints
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.run import error_row, run_trial_row
+from handover_sim.trial.setup_share import SetupShare
 from handover_sim.viz.recorder import TrialRecorder
 
 log = logging.getLogger(__name__)
@@ -31,18 +32,70 @@ log = logging.getLogger(__name__)
 RecordMode = Literal["failed", "all", "none"]
 
 
+def _recorder(recordings: str | None, record: RecordMode) -> TrialRecorder | None:
+    if recordings is None or record == "none":
+        return None
+    return TrialRecorder(Path(recordings), keep="all" if record == "all" else "failed")
+
+
 def _run_one(item: tuple[TrialJob, str | None, RecordMode]) -> dict[str, Any]:
     """One trial in a worker: the job carries all its content (nothing is read here)."""
     job, recordings, record = item
-    recorder = None
-    if recordings is not None and record != "none":
-        recorder = TrialRecorder(Path(recordings), keep="all" if record == "all" else "failed")
-    return run_trial_row(job, recorder=recorder)
+    return run_trial_row(job, recorder=_recorder(recordings, record))
 
 
 def _lost(item: tuple[TrialJob, str | None, RecordMode], reason: str) -> dict[str, Any]:
     """The row of a trial whose worker process died (the executor tells which)."""
     return error_row(item[0], reason)
+
+
+Cell = tuple[tuple[TrialJob, ...], str | None, RecordMode]
+
+
+def cell_key(job: TrialJob) -> tuple:
+    """The paired cell of a trial: what its set-up depends on, but the policy (its
+    controller config is keyed in the worker, `trial.setup_share.setup_key`)."""
+    spec = job.spec
+    return (spec.participant, spec.population, spec.object, spec.seed, repr(spec.settings), repr(spec.robot),
+            repr(spec.sensing))
+
+
+def paired_cells(jobs: list[TrialJob]) -> list[tuple[TrialJob, ...]]:
+    """The jobs by paired cell (`cell_key`), cells and the jobs in each in plan order."""
+    cells: dict[tuple, list[TrialJob]] = {}
+    for job in jobs:
+        cells.setdefault(cell_key(job), []).append(job)
+    return [tuple(cell) for cell in cells.values()]
+
+
+def _run_cell(item: Cell) -> list[dict[str, Any]]:
+    """One paired cell's trials in one worker, one after another: each its own row
+    (a crash or a policy failure ends only its trial), under its own wall-clock limit
+    and recorder; the set-up simulated once per setup key and restored into the rest
+    (`handover_sim.trial.setup_share`)."""
+    jobs, recordings, record = item
+    share = SetupShare()
+    return [run_trial_row(job, recorder=_recorder(recordings, record), share=share) for job in jobs]
+
+
+def run_cells(executor: Executor, cells: list[Cell]) -> Iterator[dict[str, Any]]:
+    """The rows of paired cells (`_run_cell`) as each cell finishes. A cell whose worker
+    process died (and died again alone) is run again trial by trial, so only the trial
+    that kills its process gets the lost row (`_lost`)."""
+    again: list[Cell] = []
+
+    def lost(item: Cell, reason: str) -> list[dict[str, Any]]:
+        jobs, recordings, record = item
+        if len(jobs) == 1:
+            return [error_row(jobs[0], reason)]
+        again.extend(((job,), recordings, record) for job in jobs)
+        return []
+
+    for rows in executor.map_unordered(_run_cell, cells, lost=lost):
+        yield from rows
+    if again:
+        for rows in executor.map_unordered(_run_cell, again, lost=lost):
+            yield from rows
 
 
 def error_summary(table: pd.DataFrame) -> str | None:
@@ -114,8 +167,13 @@ def run_protocol(
     experiment: str | Path, out: str | Path, *, workers: int = 2, resume: bool = False,
     record: RecordMode = "failed", progress: bool = True, limit: int | None = None,
     executor: Executor | str = "local", address: str | None = None, overrides: dict[str, Any] | None = None,
+    share_setups: bool = True,
 ) -> pd.DataFrame:
     """Run (or resume) an experiment into a run folder; returns the results table.
+
+    With `pairing = "common"` each paired cell (`paired_cells`) is one unit of work and
+    its set-up is simulated once (`share_setups`; False: every trial simulates its own,
+    for `handover-sim bench setup` and the tests; the rows are the same).
 
     Every input is checked before the first trial: experiment fields, participant,
     object and method names, the assignment, and that `out` is writable.
@@ -147,8 +205,12 @@ def run_protocol(
     note_workers(workers, len(todo))
     bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="trial", desc=config.name,
                disable=not progress, dynamic_ncols=True)
+    if config.pairing == "common" and share_setups:  # one set-up per paired cell, each cell one unit of work
+        rows = run_cells(executor, [(cell, recordings, record) for cell in paired_cells(todo)])
+    else:
+        rows = executor.map_unordered(_run_one, [(job, recordings, record) for job in todo], lost=_lost)
     try:
-        for row in executor.map_unordered(_run_one, [(job, recordings, record) for job in todo], lost=_lost):
+        for row in rows:
             folder.append([row])
             bar.set_postfix_str(f"{row['trial_id']}: {row['outcome']}", refresh=False)
             bar.update()
@@ -189,4 +251,5 @@ def bench(args: Any) -> int:
     return 0
 
 
-__all__ = ["error_summary", "planned_fingerprints", "refuse_mixed_content", "run_protocol"]
+__all__ = ["cell_key", "error_summary", "paired_cells", "planned_fingerprints", "refuse_mixed_content", "run_cells",
+           "run_protocol"]

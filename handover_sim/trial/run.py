@@ -25,6 +25,7 @@ from handover_sim.trial.job import TrialJob
 from handover_sim.trial.loop import Trial
 from handover_sim.trial.outcome import crash_reason, crashed
 from handover_sim.trial.result import TrialResult
+from handover_sim.trial.setup_share import SetupShare
 from handover_sim.versions import package_versions
 
 __all__ = ["error_row", "run_trial", "run_trial_row", "trial_row", "wall_limit"]
@@ -59,18 +60,20 @@ def wall_limit(seconds: float, what: str) -> Iterator[None]:
         signal.signal(signal.SIGALRM, previous)
 
 
-def run_trial(job: TrialJob, *, recorder: Recorder | None = None) -> TrialResult:
-    """Build and run one trial (under its wall-clock limit; raises what the trial raised)."""
+def run_trial(job: TrialJob, *, recorder: Recorder | None = None, share: SetupShare | None = None) -> TrialResult:
+    """Build and run one trial (under its wall-clock limit; raises what the trial raised);
+    ``share``: the set-ups of its paired cell (`handover_sim.trial.setup_share`)."""
     with wall_limit(job.settings.wall_limit_s, f"trial {job.trial_id}"):
-        return Trial(job).run(recorder)
+        return Trial(job).run(recorder, share=share)
 
 
-def run_trial_row(job: TrialJob, *, recorder: Recorder | None = None) -> dict[str, Any]:
+def run_trial_row(job: TrialJob, *, recorder: Recorder | None = None,
+                  share: SetupShare | None = None) -> dict[str, Any]:
     """Run one trial (fed to ``recorder`` if given: a rerun recording, the dataset's) and
     return its results-table row; never raises for one bad trial (only for an
-    interruption, KeyboardInterrupt)."""
+    interruption, KeyboardInterrupt). ``share``: see `run_trial`."""
     try:
-        result = run_trial(job, recorder=recorder)
+        result = run_trial(job, recorder=recorder, share=share)
     except (Exception, SystemExit, TrialTimeout) as err:  # one broken trial must not end a batch
         log.error("trial %s failed: %s", job.trial_id, crash_reason(err), exc_info=not isinstance(err, TrialTimeout))
         result = crashed(err)

@@ -1,0 +1,131 @@
+"""One set-up per paired cell (handover_sim/trial/setup_share.py, the runner's cells):
+rows with shared set-ups are bit-identical to rows simulating each set-up, the share is
+used (set-ups counted), resume, error rows and lost cells keep their per-trial rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from handover_sim.experiment import runner
+from handover_sim.experiment.plan import resolve_job
+from handover_sim.experiment.runner import run_protocol
+from handover_sim.rig import step as rig_step
+from handover_sim.rig.robot_rig import RobotRig
+from handover_sim.trial.loop import Trial
+from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
+from handover_sim.trial.setup_share import SetupShare, _address_slots
+from handover_sim.trial.spec import TrialSettings, TrialSpec
+
+#: smoke's 2 participants × 2 objects × 3 methods, paired on one draw per cell.
+COMMON = {"pairing": "common", "trial.max_duration_s": 12.0}
+
+
+def _table(table: pd.DataFrame) -> pd.DataFrame:
+    return table.drop(columns=[c for c in NONDETERMINISTIC_COLUMNS if c in table]).reset_index(drop=True)
+
+
+@pytest.fixture
+def setups(monkeypatch):
+    """How many set-ups this process simulates (load measurements)."""
+    count = [0]
+    original = RobotRig.hold_and_measure_load
+
+    def counted(self, *args, **kwargs):
+        count[0] += 1
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(RobotRig, "hold_and_measure_load", counted)
+    return count
+
+
+def _run(tmp_path, name, *, share=True, **kwargs):
+    return run_protocol("smoke", tmp_path / name, workers=1, progress=False, record="none", overrides=COMMON,
+                        share_setups=share, **kwargs)
+
+
+def test_shared_setups_give_the_rows_of_separate_setups_bit_for_bit(tmp_path, setups):
+    shared = _run(tmp_path, "shared")
+    assert setups[0] == 4  # one per participant × object (the three methods share a controller)
+    separate = _run(tmp_path, "separate", share=False)
+    assert setups[0] == 4 + 12
+    assert len(shared) == 12 and (shared["outcome"] != "sim_error").all()
+    pd.testing.assert_frame_equal(_table(shared), _table(separate), check_exact=True)
+
+
+def test_resume_runs_only_the_missing_methods_of_a_cell(tmp_path, setups):
+    full = _run(tmp_path, "full")
+    setups[0] = 0
+    _run(tmp_path, "part", limit=5)  # plan order: method blocks, so cells are cut part-way
+    first = setups[0]
+    resumed = _run(tmp_path, "part", resume=True)
+    assert first + setups[0] < 12  # set-ups shared in both parts
+    pd.testing.assert_frame_equal(_table(resumed), _table(full), check_exact=True)
+
+
+def test_a_failing_method_ends_only_its_own_trial(tmp_path, monkeypatch):
+    from handover_sim.policy.baselines.weight_thr import WeightThr
+
+    def broken(self, load_n, obs):
+        raise RuntimeError("broken on purpose")
+
+    separate = _run(tmp_path, "separate", share=False)
+    monkeypatch.setattr(WeightThr, "reset", broken)
+    shared = _run(tmp_path, "shared")
+    failed = shared["method"] == "weight_thr"
+    assert (shared.loc[failed, "outcome"] == "sim_error").all()
+    assert shared.loc[failed, "reason"].str.contains("broken on purpose").all()
+    pd.testing.assert_frame_equal(_table(shared[~failed]), _table(separate[~failed]), check_exact=True)
+
+
+def test_a_lost_cell_runs_again_trial_by_trial(monkeypatch):
+    """A cell whose worker died alone: each of its trials runs again as its own cell."""
+    monkeypatch.setattr(runner, "run_trial_row", lambda job, **kwargs: {"trial_id": job, "outcome": "ran"})
+    monkeypatch.setattr(runner, "error_row", lambda job, reason: {"trial_id": job, "outcome": reason})
+
+    class Dying:
+        def map_unordered(self, fn, items, *, lost=None):
+            for item in items:
+                yield lost(item, "died") if len(item[0]) > 1 or item[0][0] == "b" else fn(item)
+
+    rows = list(runner.run_cells(Dying(), [(("a", "b", "c"), None, "none"), (("d",), None, "none")]))
+    assert sorted((r["trial_id"], r["outcome"]) for r in rows) == [("a", "ran"), ("b", "died"), ("c", "ran"),
+                                                                    ("d", "ran")]
+
+
+def _spec(method: str, controller: dict | None = None) -> TrialSpec:
+    return TrialSpec(trial_id=f"X01/toothbrush/{method}", experiment="tests", participant="X01", population="pilot",
+                     object="toothbrush", method=method, session_order=0, plan_index=0, seed=5,
+                     settings=TrialSettings(max_duration_s=6.0), policy=controller or {})
+
+
+def test_a_restore_copies_into_the_trials_own_arrays_and_keeps_the_step_tables_addresses():
+    share = SetupShare()
+    Trial(resolve_job(_spec("force_thr"))).setup(share)
+    trial = Trial(resolve_job(_spec("weight_thr")))
+    table = trial.rig._step.table
+    addresses = {slot: int(table[slot]) for slot in _address_slots(trial.rig._step)}
+    arrays = (trial.rig.controller.reference, trial.rig.observer.force, trial.rig.ft.arrays.block)
+    trial.setup(share)
+    assert share.restored == 1
+    assert {slot: int(table[slot]) for slot in addresses} == addresses
+    assert (trial.rig.controller.reference, trial.rig.observer.force, trial.rig.ft.arrays.block) == arrays
+    assert table[rig_step.OBSERVING] == 1 and np.isfinite(trial.load_n)
+
+
+def test_the_step_tables_slots_are_addresses_or_copied_values():
+    """Every slot named A_* is an address a snapshot must not copy; the others are copied."""
+    trial = Trial(resolve_job(_spec("force_thr")))
+    named = {getattr(rig_step, n) for n in dir(rig_step) if n.startswith("A_")}
+    assert _address_slots(trial.rig._step) == named
+
+
+def test_a_different_controller_config_gets_its_own_setup():
+    share = SetupShare()
+    Trial(resolve_job(_spec("force_thr"))).setup(share)
+    Trial(resolve_job(_spec("weight_thr", {"controller": {"position_gain_per_s": 5.0}}))).setup(share)
+    assert (share.simulated, share.restored) == (2, 0)
+    Trial(resolve_job(_spec("weight_thr"))).setup(share)
+    Trial(resolve_job(_spec("active_sensing", {"controller": {"position_gain_per_s": 5.0}}))).setup(share)
+    assert (share.simulated, share.restored) == (2, 2)
