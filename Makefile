@@ -44,6 +44,7 @@ bench: $(STAMP)
 	$(BIN)/handover-sim robot --bench
 	$(BIN)/handover-sim bench policies
 	$(BIN)/handover-sim bench protocol
+	$(BIN)/handover-sim bench setup
 	$(BIN)/handover-sim bench store
 
 # Refresh the lock file from pyproject.toml and requirements/constraints.txt (see

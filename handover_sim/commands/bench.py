@@ -21,6 +21,8 @@ TARGETS: dict[str, tuple[str, str]] = {
               "handover_sim.bench.store:run"),
     "scale": ("a 10^3/10^4/10^5-trial sweep of synthetic rows: planning, peak memory, part files, report",
               "handover_sim.bench.scale:run"),
+    "setup": ("one set-up per paired cell vs a set-up per trial (common pairing): wall, CPU, rows identical",
+              "handover_sim.bench.setup:run"),
     "recording": ("per-trial cost of a rerun recording: recording off vs on", "handover_sim.bench.recording:run"),
 }
 
@@ -29,8 +31,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("bench", help="run a benchmark and print its figures")
     parser.add_argument("target", choices=sorted(TARGETS), help="what to benchmark")
     parser.add_argument("--seconds", type=float, default=None, help="simulated seconds per measurement")
-    parser.add_argument("--experiment", default="paper", help="protocol target: experiment to run (default paper)")
-    parser.add_argument("--workers", type=int, default=2, help="protocol target: worker processes (default 2)")
+    parser.add_argument("--experiment", default=None,
+                        help="protocol/setup targets: experiment to run (default paper / smoke)")
+    parser.add_argument("--workers", type=int, default=2, help="protocol/setup targets: worker processes (default 2)")
     parser.add_argument("--out", default=None, help="protocol target: run folder (default: a temporary folder)")
     parser.set_defaults(func=_run)
 

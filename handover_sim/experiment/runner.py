@@ -229,17 +229,18 @@ def bench(args: Any) -> int:
     import tempfile
     import time
 
+    experiment = args.experiment or "paper"
     with tempfile.TemporaryDirectory(prefix="handover-bench-") as tmp:
         out = args.out or str(Path(tmp) / "run")
         start, cpu_start = time.perf_counter(), os.times()
-        table = run_protocol(args.experiment, out, workers=args.workers, record="none")
+        table = run_protocol(experiment, out, workers=args.workers, record="none")
         wall, cpu_end = time.perf_counter() - start, os.times()
     cpu = sum(getattr(cpu_end, k) - getattr(cpu_start, k) for k in ("user", "system", "children_user",
                                                                     "children_system"))
     rtf = table["real_time_factor"].astype(float)
     sim = table["sim_time_s"].astype(float)
     trial_wall = table["wall_time_s"].astype(float)
-    print(f"experiment {args.experiment}: {len(table)} trials, {sim.sum():.0f} simulated s, "
+    print(f"experiment {experiment}: {len(table)} trials, {sim.sum():.0f} simulated s, "
           f"{args.workers} workers")
     print(f"CPU time: {cpu:.1f} s ({cpu / max(args.workers, 1):.1f} s per worker); trials' own wall time "
           f"{trial_wall.sum():.1f} s in all")

@@ -33,7 +33,7 @@ import copy
 import enum
 import math
 import types
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -41,10 +41,9 @@ import numpy as np
 from handover_sim.rig import step as rig_step
 from handover_sim.rig.step import StepTable
 
-if TYPE_CHECKING:
-    from handover_sim.trial.loop import Trial
-
 __all__ = ["SetupShare", "SetupSnapshot", "setup_key"]
+
+# A trial is a `handover_sim.trial.loop.Trial` (not imported: loop imports this module).
 
 _VALUES = (type(None), bool, int, float, complex, str, bytes, slice, range, frozenset, enum.Enum, np.generic)
 #: Rig attributes a snapshot leaves alone: the compiled model and its data (copied
@@ -54,7 +53,7 @@ _SKIP = frozenset({"model", "data", "_touch_key", "_touch_mask"})
 _REF, _ARRAY, _RNG, _VALUE, _COPY, _OBJECT, _SEQUENCE = range(7)
 
 
-def setup_key(trial: "Trial") -> tuple:
+def setup_key(trial: Any) -> tuple:
     """What must be equal for two trials to share a set-up (after the start pose is drawn)."""
     spec, model = trial.job.spec, trial.model
     return (spec.participant, spec.population, spec.object, spec.seed, repr(spec.settings), repr(spec.robot),
@@ -164,7 +163,7 @@ def _set(owner: Any, name: str | int | None, value: Any) -> None:
 class SetupSnapshot:
     """A trial's state right after its physical set-up (see the module docstring)."""
 
-    def __init__(self, trial: "Trial") -> None:
+    def __init__(self, trial: Any) -> None:
         self.key = setup_key(trial)
         self.data = mujoco.MjData(trial.model)
         mujoco.mj_copyData(self.data, trial.model, trial.data)
@@ -181,7 +180,7 @@ class SetupSnapshot:
         memo.update({id(table.peaks): table.peaks, id(table.limits): table.limits})
         self.rig = _capture(rig, memo)
 
-    def restore(self, trial: "Trial") -> None:
+    def restore(self, trial: Any) -> None:
         """Into `trial` (a freshly built trial of the same key, its start pose drawn)."""
         mujoco.mj_copyData(trial.data, trial.model, self.data)
         for generator, state in zip((trial.rng_robot, trial.rng_sensing, trial.rng_human), self.rngs):
@@ -207,7 +206,7 @@ class SetupShare:
         self.simulated = 0
         self.restored = 0
 
-    def restore(self, trial: "Trial") -> bool:
+    def restore(self, trial: Any) -> bool:
         """Put a kept set-up of `trial`'s key into it; False: none kept (simulate it)."""
         snapshot = self._snapshots.get(setup_key(trial))
         if snapshot is None:
@@ -216,7 +215,7 @@ class SetupShare:
         self.restored += 1
         return True
 
-    def keep(self, trial: "Trial") -> None:
+    def keep(self, trial: Any) -> None:
         """`trial` has just simulated its set-up: keep a snapshot for its cell's others."""
         self.simulated += 1
         self._snapshots[setup_key(trial)] = SetupSnapshot(trial)

@@ -129,3 +129,35 @@ def test_a_different_controller_config_gets_its_own_setup():
     Trial(resolve_job(_spec("weight_thr"))).setup(share)
     Trial(resolve_job(_spec("active_sensing", {"controller": {"position_gain_per_s": 5.0}}))).setup(share)
     assert (share.simulated, share.restored) == (2, 2)
+
+
+class _Frames:
+    """A recorder keeping what a frame shows of the robot and the object, every 100th step."""
+
+    def __init__(self) -> None:
+        self.frames: list[tuple] = []
+
+    def wants(self, step: int) -> bool:
+        return step % 100 == 0
+
+    def _keep(self, frame) -> None:
+        self.frames.append((frame.step, frame.robot.tcp_m.tobytes(), frame.robot.ft_wrench.tobytes(), frame.body_xpos.tobytes(), frame.events))
+
+    def start(self, info, frame) -> None:
+        self._keep(frame)
+
+    def step(self, frame) -> None:
+        self._keep(frame)
+
+    def finish(self, info, result) -> None:
+        self.frames.append(("end", result.outcome, result.load_n))
+
+
+def test_a_restored_trial_records_the_frames_of_its_own_setup():
+    separate, shared = _Frames(), _Frames()
+    Trial(resolve_job(_spec("weight_thr"))).run(separate)
+    share = SetupShare()
+    Trial(resolve_job(_spec("force_thr"))).run(share=share)
+    Trial(resolve_job(_spec("weight_thr"))).run(shared, share=share)
+    assert share.restored == 1 and len(shared.frames) > 3
+    assert shared.frames == separate.frames
