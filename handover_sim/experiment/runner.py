@@ -1,7 +1,9 @@
 """Running a protocol: plan → executor → run folder, resumable, with a progress bar.
 
 The executor is one small interface (`Executor.map_unordered`, experiment/executors.py):
-in this process, a local process pool, or Ray.
+in this process, a local process pool, or Ray. A unit of work is one trial, or with
+`pairing = "common"` one paired cell (`paired_cells`): its trials in one worker, one set-up
+simulated and restored into the others (`handover_sim.trial.setup_share`).
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ used (set-ups counted), resume, error rows and lost cells keep their per-trial r
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -26,9 +28,9 @@ def _table(table: pd.DataFrame) -> pd.DataFrame:
     return table.drop(columns=[c for c in NONDETERMINISTIC_COLUMNS if c in table]).reset_index(drop=True)
 
 
-@pytest.fixture
-def setups(monkeypatch):
-    """How many set-ups this process simulates (load measurements)."""
+@contextlib.contextmanager
+def _counting():
+    """How many set-ups this process simulates (load measurements) inside the block."""
     count = [0]
     original = RobotRig.hold_and_measure_load
 
@@ -36,47 +38,55 @@ def setups(monkeypatch):
         count[0] += 1
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(RobotRig, "hold_and_measure_load", counted)
-    return count
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(RobotRig, "hold_and_measure_load", counted)
+        yield count
 
 
-def _run(tmp_path, name, *, share=True, **kwargs):
-    return run_protocol("smoke", tmp_path / name, workers=1, progress=False, record="none", overrides=COMMON,
+def _run(out, *, share=True, **kwargs):
+    return run_protocol("smoke", out, workers=1, progress=False, record="none", overrides=COMMON,
                         share_setups=share, **kwargs)
 
 
-def test_shared_setups_give_the_rows_of_separate_setups_bit_for_bit(tmp_path, setups):
-    shared = _run(tmp_path, "shared")
-    assert setups[0] == 4  # one per participant × object (the three methods share a controller)
-    separate = _run(tmp_path, "separate", share=False)
-    assert setups[0] == 4 + 12
+@pytest.fixture(scope="module")
+def separate(tmp_path_factory):
+    """The experiment with every set-up simulated (and how many were)."""
+    with _counting() as count:
+        table = _run(tmp_path_factory.mktemp("separate") / "run", share=False)
+    return table, count[0]
+
+
+def test_shared_setups_give_the_rows_of_separate_setups_bit_for_bit(tmp_path, separate):
+    with _counting() as count:
+        shared = _run(tmp_path / "shared")
+    assert count[0] == 4  # one per participant × object (the three methods share a controller)
+    assert separate[1] == 12
     assert len(shared) == 12 and (shared["outcome"] != "sim_error").all()
-    pd.testing.assert_frame_equal(_table(shared), _table(separate), check_exact=True)
+    pd.testing.assert_frame_equal(_table(shared), _table(separate[0]), check_exact=True)
 
 
-def test_resume_runs_only_the_missing_methods_of_a_cell(tmp_path, setups):
-    full = _run(tmp_path, "full")
-    setups[0] = 0
-    _run(tmp_path, "part", limit=5)  # plan order: method blocks, so cells are cut part-way
-    first = setups[0]
-    resumed = _run(tmp_path, "part", resume=True)
-    assert first + setups[0] < 12  # set-ups shared in both parts
-    pd.testing.assert_frame_equal(_table(resumed), _table(full), check_exact=True)
+def test_resume_runs_only_the_missing_methods_of_a_cell(tmp_path, separate):
+    with _counting() as count:
+        part = _run(tmp_path / "part", limit=5)  # plan order: method blocks, so cells are cut part-way
+        resumed = _run(tmp_path / "part", resume=True)
+    assert len(part) == 5 and 4 < count[0] < 12  # set-ups shared within each part, not across
+    pd.testing.assert_frame_equal(_table(resumed), _table(separate[0]), check_exact=True)
 
 
-def test_a_failing_method_ends_only_its_own_trial(tmp_path, monkeypatch):
+def test_a_failing_method_ends_only_its_own_trial(tmp_path, monkeypatch, separate):
     from handover_sim.policy.baselines.weight_thr import WeightThr
 
     def broken(self, load_n, obs):
         raise RuntimeError("broken on purpose")
 
-    separate = _run(tmp_path, "separate", share=False)
     monkeypatch.setattr(WeightThr, "reset", broken)
-    shared = _run(tmp_path, "shared")
+    shared = _run(tmp_path / "shared")
     failed = shared["method"] == "weight_thr"
-    assert (shared.loc[failed, "outcome"] == "sim_error").all()
+    assert failed.sum() == 4 and (shared.loc[failed, "outcome"] == "sim_error").all()
     assert shared.loc[failed, "reason"].str.contains("broken on purpose").all()
-    pd.testing.assert_frame_equal(_table(shared[~failed]), _table(separate[~failed]), check_exact=True)
+    table = separate[0]
+    pd.testing.assert_frame_equal(_table(shared[~failed]), _table(table[table["method"] != "weight_thr"]),
+                                  check_exact=True)
 
 
 def test_a_lost_cell_runs_again_trial_by_trial(monkeypatch):
