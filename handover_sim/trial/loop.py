@@ -8,7 +8,8 @@
         human feels, for its next update]; the outcome watch (`trial.outcome`)
     until the let-go + settle time, the participant's give-up (intervention) or the cap.
 
-The trial is a steppable core, the one loop every driver runs: `start` (setup), then
+The trial is a steppable core, the one loop every driver runs: `start` (setup; given a
+`SetupShare`, the physical set-up is restored from a paired trial's, `trial.setup_share`), then
 `advance` steps the physics to the next decision point (a `DecisionPoint`: the step's
 observation, before the robot's command) and `act` answers it and ends that step, until
 `advance` returns None; `finish` gives the result. One step reads as its named parts:

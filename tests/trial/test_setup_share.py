@@ -151,7 +151,9 @@ class _Frames:
         return step % 100 == 0
 
     def _keep(self, frame) -> None:
-        self.frames.append((frame.step, frame.robot.tcp_m.tobytes(), frame.robot.ft_wrench.tobytes(), frame.body_xpos.tobytes(), frame.events))
+        robot = frame.robot
+        self.frames.append((frame.step, robot.tcp_m.tobytes(), robot.ft_wrench.tobytes(), frame.body_xpos.tobytes(),
+                            frame.events))
 
     def start(self, info, frame) -> None:
         self._keep(frame)
