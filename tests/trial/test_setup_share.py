@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 
+import mujoco
 import numpy as np
 import pandas as pd
 import pytest
@@ -17,7 +18,7 @@ from handover_sim.rig import step as rig_step
 from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.trial.loop import Trial
 from handover_sim.trial.result import NONDETERMINISTIC_COLUMNS
-from handover_sim.trial.setup_share import SetupShare, _address_slots
+from handover_sim.trial.setup_share import _OBJECT, _SEQUENCE, SetupShare, SetupSnapshot, _address_slots
 from handover_sim.trial.spec import TrialSettings, TrialSpec
 
 #: smoke's 2 participants × 2 objects × 3 methods, paired on one draw per cell.
@@ -173,3 +174,35 @@ def test_a_restored_trial_records_the_frames_of_its_own_setup():
     Trial(resolve_job(_spec("weight_thr"))).run(shared, share=share)
     assert share.restored == 1 and len(shared.frames) > 3
     assert shared.frames == separate.frames
+
+
+def _same_nodes(a: tuple, b: tuple, path: str = "rig") -> list[str]:
+    """Where two captured states differ (bit for bit; NaN equals NaN)."""
+    if a[0] != b[0]:
+        return [path]
+    if len(a) == 1:  # a reference to state captured elsewhere
+        return []
+    if isinstance(a[1], np.ndarray):
+        return [] if a[1].tobytes() == b[1].tobytes() else [path]
+    if isinstance(a[1], dict) and isinstance(b[1], dict) and a[1].keys() == b[1].keys() and a[0] == _OBJECT:
+        return [p for k in a[1] for p in _same_nodes(a[1][k], b[1][k], f"{path}.{k}")]
+    if a[0] == _SEQUENCE:
+        return [p for i, (x, y) in enumerate(zip(a[1], b[1])) for p in _same_nodes(x, y, f"{path}[{i}]")]
+    return [] if repr(a[1:]) == repr(b[1:]) else [path]
+
+
+def test_a_restored_setup_leaves_the_rig_and_the_physics_as_its_own_setup_would():
+    """Every attribute of the rig, the step table's flags, the generators and MuJoCo's
+    state after a restore equal those of the same trial's own set-up."""
+    share = SetupShare()
+    Trial(resolve_job(_spec("force_thr"))).setup(share)
+    own, restored = Trial(resolve_job(_spec("active_sensing"))), Trial(resolve_job(_spec("active_sensing")))
+    own.setup()
+    restored.setup(share)
+    assert share.restored == 1
+    a, b = SetupSnapshot(own), SetupSnapshot(restored)
+    assert _same_nodes(a.rig, b.rig) == []
+    assert a.table == b.table and a.rngs == b.rngs and a.load_n == b.load_n
+    for name in ("qpos", "qvel", "qacc", "qacc_warmstart", "act", "ctrl", "sensordata", "xpos", "cfrc_ext"):
+        assert getattr(a.data, name).tobytes() == getattr(b.data, name).tobytes(), name
+    assert a.data.time == b.data.time and (a.data.warning.number == b.data.warning.number).all()
