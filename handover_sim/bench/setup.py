@@ -8,7 +8,9 @@ and its workers), the set-ups simulated, the share of simulated time the set-ups
 and whether the two tables are identical in every column but the wall-time ones.
 `--experiment` (default: smoke as common pairing, 2 participants × 2 objects × 3
 methods; an experiment with independent pairing is run with ``--set pairing=common``
-too), `--workers` (default 2).
+too), `--workers` (default 2), `--rounds` (runs each way, interleaved: default 1). Also
+the CPU of one set-up simulated and restored in this process, which the machine's load
+moves less than a whole run's.
 """
 
 from __future__ import annotations
@@ -19,16 +21,30 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 __all__ = ["run"]
 
 
-def _setup_seconds(job) -> float:
-    """Simulated seconds of one trial's physical set-up (MuJoCo's clock after it)."""
+def _setup_costs(cell, repeats: int = 5) -> tuple[float, float, float]:
+    """One physical set-up of `cell`'s first trial: its simulated seconds (MuJoCo's
+    clock after it), the CPU seconds of simulating it and of restoring it into the cell's
+    next trial (median of `repeats`, in this process)."""
     from handover_sim.trial.loop import Trial
+    from handover_sim.trial.setup_share import SetupShare
 
-    trial = Trial(job)
-    trial.setup()
-    return float(trial.data.time)
+    simulate, restore, simulated_s = [], [], 0.0
+    for _ in range(repeats):
+        share, trial = SetupShare(), Trial(cell[0])
+        start = time.process_time()
+        trial.setup(share)
+        simulate.append(time.process_time() - start)
+        simulated_s = float(trial.data.time)
+        other = Trial(cell[1 % len(cell)])
+        start = time.process_time()
+        other.setup(share)
+        restore.append(time.process_time() - start)
+    return simulated_s, float(np.median(simulate)), float(np.median(restore))
 
 
 def run(args: Any) -> int:
@@ -44,21 +60,29 @@ def run(args: Any) -> int:
     config = load_experiment(experiment, overrides)
     jobs = plan_jobs(config, resolve_names(config))
     cells = paired_cells(jobs)
-    setup_s = _setup_seconds(jobs[0])
-    figures, tables = {}, {}
+    setup_s, simulate_cpu, restore_cpu = _setup_costs(cells[0])
+    rounds = max(1, getattr(args, "rounds", 1) or 1)
+    figures, tables = {False: [0.0, 0.0], True: [0.0, 0.0]}, {}
     with tempfile.TemporaryDirectory(prefix="handover-bench-setup-") as tmp:
-        for share in (False, True):
+        # Rounds in the order separate, shared, shared, separate, … (load drifts cancel).
+        order = [share for r in range(rounds) for share in ((False, True) if r % 2 == 0 else (True, False))]
+        for i, share in enumerate(order):
             start, cpu_start = time.perf_counter(), os.times()
-            table = run_protocol(experiment, Path(tmp) / f"run-{share}", workers=args.workers, record="none",
+            table = run_protocol(experiment, Path(tmp) / f"run-{i}", workers=args.workers, record="none",
                                  progress=False, overrides=overrides, share_setups=share)
             wall, cpu_end = time.perf_counter() - start, os.times()
             cpu = sum(getattr(cpu_end, k) - getattr(cpu_start, k)
                       for k in ("user", "system", "children_user", "children_system"))
-            figures[share], tables[share] = (wall, cpu), table
+            figures[share][0] += wall / rounds
+            figures[share][1] += cpu / rounds
+            tables.setdefault(share, table)
     sim = float(tables[False]["sim_time_s"].astype(float).sum())
     n = len(jobs)
     print(f"experiment {experiment} (pairing common): {n} trials in {len(cells)} paired cells, "
-          f"{args.workers} workers; a set-up is {setup_s:.3f} simulated s, the trials' loops {sim:.0f} s in all")
+          f"{args.workers} workers, {rounds} round(s) each way (means); a set-up is {setup_s:.3f} simulated s, "
+          f"the trials' loops {sim:.0f} s in all")
+    print(f"one set-up in this process: simulated {1e3 * simulate_cpu:.1f} ms CPU, restored {1e3 * restore_cpu:.2f} ms "
+          f"(median of 5): {n - len(cells)} restores save ≈ {(n - len(cells)) * (simulate_cpu - restore_cpu):.1f} s CPU")
     for share, label in ((False, "a set-up per trial"), (True, "a set-up per cell")):
         setups = len(cells) if share else n
         share_of = setups * setup_s / (setups * setup_s + sim)

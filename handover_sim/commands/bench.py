@@ -34,6 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--experiment", default=None,
                         help="protocol/setup targets: experiment to run (default paper / smoke)")
     parser.add_argument("--workers", type=int, default=2, help="protocol/setup targets: worker processes (default 2)")
+    parser.add_argument("--rounds", type=int, default=1, help="setup target: runs each way, interleaved (default 1)")
     parser.add_argument("--out", default=None, help="protocol target: run folder (default: a temporary folder)")
     parser.set_defaults(func=_run)
 
