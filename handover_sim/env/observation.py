@@ -15,6 +15,25 @@ the decision points. World frame, z up; float32.
     hand_seen                (1,)    -      1 once the camera has an estimate, else 0
     time_since_contact_s     (1,)    s      since the robot first sensed contact
                                             (‖f‖ ≥ 0.5 N, the methods' threshold); 0 before
+
+Every entry has a bounded `Box` (`BOUNDS`); a value outside it is clipped into it (the
+bound is far outside what a handover produces, so no trial of the shipped experiments
+is clipped, but a user's world cannot break the space):
+
+    force_window_n           ±200 N      above any F/T sensor of this size (an ATI Gamma
+                                         saturates at 32–130 N); a handover's forces are
+                                         a few N to ~30 N
+    load_n                   [0, 200] N  the same range (the heaviest catalogue object
+                                         weighs < 30 N; the Franka's payload is 3 kg)
+    tcp_position_m           ±2 m        world frame; the arm reaches 0.855 m from its base
+    tcp_velocity_mps         ±2 m/s      the Franka's Cartesian limit is 1.7 m/s (the
+                                         controller commands ≤ 0.1 m/s)
+    commanded_velocity_mps   ±2 m/s      u is clipped to ‖u‖ ≤ v_max (0.1 m/s) by the
+                                         controller; the box allows any v_max ≤ 2 m/s
+    hand_position_m          ±2 m        world frame, as the TCP
+    hand_seen                [0, 1]
+    time_since_contact_s     [0, 600] s  cannot exceed the trial's cap (max_duration_s,
+                                         ≤ 600 s by the trial settings' range)
 """
 
 from __future__ import annotations
@@ -27,28 +46,33 @@ from gymnasium import spaces
 from handover_sim.policy.interface import contact_detected
 from handover_sim.sensing.observation import Observation
 
-__all__ = ["CONTACT_THRESHOLD_N", "ObservationWindow", "observation_space"]
+__all__ = ["BOUNDS", "CONTACT_THRESHOLD_N", "ObservationWindow", "observation_space"]
 
 #: The robot senses contact when ‖f‖ ≥ this (N): the paper's 0.5 N, as every method.
 CONTACT_THRESHOLD_N = 0.5
-
-
-def _box(*shape: int, low: float = -np.inf, high: float = np.inf) -> spaces.Box:
-    return spaces.Box(low=low, high=high, shape=shape, dtype=np.float32)
+#: (low, high) of every entry; values are clipped into them (module docstring says why).
+BOUNDS: dict[str, tuple[float, float]] = {
+    "force_window_n": (-200.0, 200.0),
+    "load_n": (0.0, 200.0),
+    "tcp_position_m": (-2.0, 2.0),
+    "tcp_velocity_mps": (-2.0, 2.0),
+    "commanded_velocity_mps": (-2.0, 2.0),
+    "hand_position_m": (-2.0, 2.0),
+    "hand_seen": (0.0, 1.0),
+    "time_since_contact_s": (0.0, 600.0),
+}
 
 
 def observation_space(window: int) -> spaces.Dict:
     """The observation's layout (module docstring) with a force window of `window` samples."""
-    return spaces.Dict({
-        "force_window_n": _box(window, 3),
-        "load_n": _box(1, low=0.0),
-        "tcp_position_m": _box(3),
-        "tcp_velocity_mps": _box(3),
-        "commanded_velocity_mps": _box(3),
-        "hand_position_m": _box(3),
-        "hand_seen": _box(1, low=0.0, high=1.0),
-        "time_since_contact_s": _box(1, low=0.0),
-    })
+    shapes = {"force_window_n": (window, 3), "load_n": (1,), "hand_seen": (1,), "time_since_contact_s": (1,)}
+    return spaces.Dict({key: spaces.Box(low=low, high=high, shape=shapes.get(key, (3,)), dtype=np.float32)
+                        for key, (low, high) in BOUNDS.items()})
+
+
+def _clip(value: float, key: str) -> float:
+    low, high = BOUNDS[key]
+    return low if value < low else high if value > high else value
 
 
 class ObservationWindow:
@@ -72,21 +96,27 @@ class ObservationWindow:
             self._contact_s = obs.time_s
 
     def observe(self, obs: Observation) -> dict[str, np.ndarray]:
-        """This decision point's observation (the force sample enters the window)."""
+        """This decision point's observation (the force sample enters the window), each
+        entry a new array clipped into its `BOUNDS`."""
         self.watch(obs)
         forces = self._forces
         forces[:-1] = forces[1:]
-        forces[-1] = obs.force_n
-        hand = np.asarray(obs.hand_position_m, dtype=float)
-        seen = bool(np.all(np.isfinite(hand)))
+        low, high = BOUNDS["force_window_n"]
+        np.clip(obs.force_n, low, high, out=forces[-1])
+        # Three values per entry: a Python-level clip is cheaper than np.clip's dispatch.
+        hand = obs.hand_position_m
+        seen = math.isfinite(hand[0]) and math.isfinite(hand[1]) and math.isfinite(hand[2])
         since = 0.0 if math.isnan(self._contact_s) else obs.time_s - self._contact_s
+        load = obs.load_n if math.isfinite(obs.load_n) else 0.0
         return {
             "force_window_n": forces.copy(),
-            "load_n": np.array([obs.load_n], dtype=np.float32),
-            "tcp_position_m": np.asarray(obs.position_m, dtype=np.float32),
-            "tcp_velocity_mps": np.asarray(obs.velocity_mps, dtype=np.float32),
-            "commanded_velocity_mps": np.asarray(obs.desired_velocity_mps, dtype=np.float32),
-            "hand_position_m": (hand if seen else np.zeros(3)).astype(np.float32),
+            "load_n": np.array([_clip(load, "load_n")], dtype=np.float32),
+            "tcp_position_m": np.array([_clip(v, "tcp_position_m") for v in obs.position_m], dtype=np.float32),
+            "tcp_velocity_mps": np.array([_clip(v, "tcp_velocity_mps") for v in obs.velocity_mps], dtype=np.float32),
+            "commanded_velocity_mps": np.array([_clip(v, "commanded_velocity_mps") for v in obs.desired_velocity_mps],
+                                               dtype=np.float32),
+            "hand_position_m": (np.array([_clip(v, "hand_position_m") for v in hand], dtype=np.float32) if seen
+                                else np.zeros(3, dtype=np.float32)),
             "hand_seen": np.array([1.0 if seen else 0.0], dtype=np.float32),
-            "time_since_contact_s": np.array([since], dtype=np.float32),
+            "time_since_contact_s": np.array([_clip(since, "time_since_contact_s")], dtype=np.float32),
         }

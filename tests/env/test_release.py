@@ -52,9 +52,37 @@ def test_active_sensing_through_the_env_reproduces_its_protocol_row():
     assert total == pytest.approx(1.0 - cost + 0.001 * RewardConfig().time_cost_per_s, abs=1e-9)
 
 
-def test_check_env_passes():
+def test_check_env_passes_without_warnings():
+    """Also without the checker's warnings: every observation entry has a finite, documented
+    bound (an unbounded Box used to warn)."""
+    import warnings
+
     env = ReleaseEnv(objects=OBJECTS)
-    check_env(env, skip_render_check=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []
+    for key, box in env.observation_space.items():
+        assert np.all(np.isfinite(box.low)) and np.all(np.isfinite(box.high)), key
+
+
+def test_observations_outside_the_bounds_are_clipped_into_the_space():
+    from types import SimpleNamespace
+
+    from handover_sim.env.observation import BOUNDS, ObservationWindow, observation_space
+
+    window = ObservationWindow(4)
+    wild = SimpleNamespace(force_n=np.array([500.0, -900.0, 1.0]), time_s=1000.0, load_n=350.0,
+                           position_m=np.array([3.0, -5.0, 0.4]), velocity_mps=np.array([0.0, 9.0, -9.0]),
+                           desired_velocity_mps=np.array([0.05, 0.0, -0.05]),
+                           hand_position_m=np.array([0.5, 7.0, 0.3]))
+    window.watch(SimpleNamespace(**(vars(wild) | {"time_s": 0.0})))  # contact 1000 s before
+    obs = window.observe(wild)
+    assert observation_space(4).contains(obs)
+    assert obs["force_window_n"][-1].tolist() == [200.0, -200.0, 1.0]
+    assert obs["load_n"][0] == 200.0 and obs["tcp_position_m"].tolist()[:2] == [2.0, -2.0]
+    assert obs["tcp_velocity_mps"].tolist() == [0.0, 2.0, -2.0]
+    assert obs["hand_position_m"][1] == 2.0 and obs["time_since_contact_s"][0] == BOUNDS["time_since_contact_s"][1]
 
 
 def test_check_env_passes_for_the_probe_variant():
