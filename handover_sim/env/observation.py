@@ -70,14 +70,13 @@ def observation_space(window: int) -> spaces.Dict:
                         for key, (low, high) in BOUNDS.items()})
 
 
-def _clip(value: float, key: str) -> float:
-    low, high = BOUNDS[key]
-    return low if value < low else high if value > high else value
-
-
 class ObservationWindow:
     """The agent's observation built from the trial's observations at decision points,
-    with the robot's own contact clock (watched at every step the core stops at)."""
+    with the robot's own contact clock (watched at every step the core stops at).
+
+    Each observation is one new float32 vector (the entries are views of it, in
+    `BOUNDS`' order), filled and clipped into `BOUNDS` in one pass: the
+    environment hands it out as it is, without a copy per entry."""
 
     def __init__(self, window: int) -> None:
         if not (isinstance(window, int) and window >= 1):
@@ -85,6 +84,20 @@ class ObservationWindow:
         self.window = window
         self._forces = np.zeros((window, 3), dtype=np.float32)
         self._contact_s = math.nan
+        # The vector's order is BOUNDS' (the module docstring's); spaces.Dict sorts its keys.
+        space = observation_space(window)
+        shapes = {key: space[key].shape for key in BOUNDS}
+        self._slices, start = {}, 0
+        for key, shape in shapes.items():
+            size = int(np.prod(shape))
+            self._slices[key] = (slice(start, start + size), shape)
+            start += size
+        self.size = start
+        self._low = np.concatenate([np.full(int(np.prod(shapes[k])), BOUNDS[k][0]) for k in shapes])
+        self._high = np.concatenate([np.full(int(np.prod(shapes[k])), BOUNDS[k][1]) for k in shapes])
+        self._f = self._slices["force_window_n"][0]
+        self._tail = 3 * window  # load, q, v, u, p, seen, since follow the window
+        self._nan = np.full(3, math.nan)
 
     def reset(self) -> None:
         self._forces[:] = 0.0
@@ -95,28 +108,34 @@ class ObservationWindow:
         if math.isnan(self._contact_s) and contact_detected(obs.force_n, CONTACT_THRESHOLD_N):
             self._contact_s = obs.time_s
 
+    def split(self, flat: np.ndarray) -> dict[str, np.ndarray]:
+        """The observation dict whose entries are views of the vector `flat`."""
+        return {key: flat[part].reshape(shape) for key, (part, shape) in self._slices.items()}
+
+    def zeros(self) -> dict[str, np.ndarray]:
+        return self.split(np.zeros(self.size, dtype=np.float32))
+
     def observe(self, obs: Observation) -> dict[str, np.ndarray]:
-        """This decision point's observation (the force sample enters the window), each
-        entry a new array clipped into its `BOUNDS`."""
+        """This decision point's observation (the force sample enters the window), a new
+        vector clipped into its `BOUNDS`."""
         self.watch(obs)
         forces = self._forces
         forces[:-1] = forces[1:]
-        low, high = BOUNDS["force_window_n"]
-        np.clip(obs.force_n, low, high, out=forces[-1])
-        # Three values per entry: a Python-level clip is cheaper than np.clip's dispatch.
+        forces[-1] = obs.force_n
         hand = obs.hand_position_m
         seen = math.isfinite(hand[0]) and math.isfinite(hand[1]) and math.isfinite(hand[2])
         since = 0.0 if math.isnan(self._contact_s) else obs.time_s - self._contact_s
         load = obs.load_n if math.isfinite(obs.load_n) else 0.0
-        return {
-            "force_window_n": forces.copy(),
-            "load_n": np.array([_clip(load, "load_n")], dtype=np.float32),
-            "tcp_position_m": np.array([_clip(v, "tcp_position_m") for v in obs.position_m], dtype=np.float32),
-            "tcp_velocity_mps": np.array([_clip(v, "tcp_velocity_mps") for v in obs.velocity_mps], dtype=np.float32),
-            "commanded_velocity_mps": np.array([_clip(v, "commanded_velocity_mps") for v in obs.desired_velocity_mps],
-                                               dtype=np.float32),
-            "hand_position_m": (np.array([_clip(v, "hand_position_m") for v in hand], dtype=np.float32) if seen
-                                else np.zeros(3, dtype=np.float32)),
-            "hand_seen": np.array([1.0 if seen else 0.0], dtype=np.float32),
-            "time_since_contact_s": np.array([_clip(since, "time_since_contact_s")], dtype=np.float32),
-        }
+        flat = np.empty(self.size)
+        k = self._tail
+        flat[:k] = forces.reshape(-1)
+        flat[k] = load
+        flat[k + 1:k + 4] = obs.position_m
+        flat[k + 4:k + 7] = obs.velocity_mps
+        flat[k + 7:k + 10] = obs.desired_velocity_mps
+        flat[k + 10:k + 13] = hand if seen else 0.0
+        flat[k + 13] = 1.0 if seen else 0.0
+        flat[k + 14] = since
+        np.clip(flat, self._low, self._high, out=flat)
+        forces[-1] = flat[k - 3:k]  # the window holds the clipped samples
+        return self.split(flat.astype(np.float32))

@@ -93,6 +93,7 @@ class ReleaseEnv(gym.Env):
         self._point: DecisionPoint | None = None
         self._verdict = False
         self._obs: dict[str, np.ndarray] | None = None
+        self._obs_given = False
         self._target = np.zeros(3)
         self.decisions = 0
 
@@ -118,13 +119,13 @@ class ReleaseEnv(gym.Env):
         trial.start(period=period, track_labels=self.track_labels)
         self._clock = RateClock(self.decision_rate_hz)
         self._window.reset()
-        self._obs = None
+        self._obs, self._obs_given = None, False
         self.decisions = 0
         self._target = np.array(trial.rig.state.position, dtype=float)
         point = self._next_decision()
         if point is None:  # ended before its first decision (the setup diverged)
-            self._obs = {k: np.zeros(s.shape, dtype=s.dtype) for k, s in self.observation_space.items()}
-            self._obs["load_n"][:] = max(trial.load_n, 0.0) if math.isfinite(trial.load_n) else 0.0
+            self._obs = self._window.zeros()
+            self._obs["load_n"][:] = min(max(trial.load_n, 0.0), 200.0) if math.isfinite(trial.load_n) else 0.0
             trial.finish()
         return self._fresh_obs(), self._info()
 
@@ -170,15 +171,19 @@ class ReleaseEnv(gym.Env):
             verdict = policy.judge(obs)  # the rule's components run at their own rates
             if self._clock.due(point.time_s):
                 self._point, self._verdict = point, bool(verdict)
-                self._obs = window.observe(obs)
+                self._obs, self._obs_given = window.observe(obs), False
                 return point
             window.watch(obs)
             trial.act(self._move(obs))
         return None
 
     def _fresh_obs(self) -> dict[str, np.ndarray]:
-        """The latest observation as new arrays (the last one again once the trial ended)."""
-        return {key: value.copy() for key, value in self._obs.items()}
+        """The latest observation, its arrays new to the caller: as built the first time,
+        a copy when the same one is given again (once the trial ended)."""
+        if not self._obs_given:
+            self._obs_given = True
+            return self._obs
+        return self._window.split(np.concatenate([value.reshape(-1) for value in self._obs.values()]))
 
     def _move(self, obs) -> Action:
         """The motion between decisions: the policy's own, or the agent's probe reference."""
