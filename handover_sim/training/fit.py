@@ -7,6 +7,15 @@
     chosen model ─► the release threshold with the best replayed success ─► the model
     refitted on every example ─► a JSON model file (`handover_sim.policy.learned.model`)
 
+With ``closed_loop`` (an experiment file on training draws, ``--closed-loop
+experiments/train_select.toml``), the refitted model then runs *as the method's
+policy* in real trials of that experiment at every point of a small grid — release
+thresholds around the replay's choice × minimum contact ages — and the point with the
+best success (ties: the shortest minimum contact age, then the threshold nearest the
+replay's, then the lower) becomes the file's threshold and minimum contact age
+(`select_closed_loop`). The trials are deterministic from their seeds, so the choice is
+too, with any number of workers.
+
 Replayed success: for each trial, the first decision step whose held-out probability
 reaches the threshold is where the policy would release; the trial succeeds if the
 label there (firm at the fingers' opening) holds, and fails if it does not or if no
@@ -27,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from handover_sim.dataset.collect import is_study
+from handover_sim.dataset.collect import is_study, participants_file
 from handover_sim.dataset.folder import fingerprint, load_steps, load_trials
 from handover_sim.errors import ConfigError
 from handover_sim.experiment.store import atomic_write
@@ -35,7 +44,7 @@ from handover_sim.policy.learned.features import FEATURE_SETS, SAMPLE_RATE_HZ
 from handover_sim.policy.learned.model import FORMAT, ReleaseModel
 from handover_sim.training.examples import DECISION_RATE_HZ, OPENING_S, STEP_INPUTS, Examples, build_examples
 
-__all__ = ["COLLECTOR_OF", "train"]
+__all__ = ["COLLECTOR_OF", "choose_closed_loop", "closed_loop_grid", "select_closed_loop", "train"]
 
 #: Which collection policy's trials each learned method learns from.
 COLLECTOR_OF = {"learned_passive": "hold", "learned_active": "probe"}
@@ -47,6 +56,18 @@ C_VALUES = (0.1, 1.0, 10.0)
 N_FOLDS = 4
 #: Release thresholds the replay tries (probabilities).
 THRESHOLDS = tuple(round(x, 3) for x in (*np.arange(0.30, 0.96, 0.025), 0.97, 0.98, 0.99))
+#: Closed-loop grid, thresholds: the replay's choice and these offsets from it (clipped to
+#: [CLOSED_LOOP_MIN, CLOSED_LOOP_MAX]). Not from the paper: the replay is a good first guess
+#: (its curve is flat within ±0.05 on the training draw), and the closed loop decides
+#: between its neighbours at the cost of one trial set per value.
+CLOSED_LOOP_OFFSETS = (-0.10, -0.05, 0.0, 0.05)
+CLOSED_LOOP_MIN, CLOSED_LOOP_MAX = 0.05, 0.98
+#: Closed-loop grid, minimum contact ages as fractions of the model's window: none, a
+#: quarter and half a window of contact samples before a release may fire. Not from the
+#: paper: right after the first contact the window still holds mostly free-motion
+#: samples, and a classifier that bets on the grasp a first touch usually becomes can
+#: fire on a touch; the closed loop decides whether waiting pays.
+CLOSED_LOOP_AGE_FRACTIONS = (0.0, 0.25, 0.5)
 
 
 def _fit(x: np.ndarray, y: np.ndarray, c: float, seed: int):
@@ -108,17 +129,85 @@ def _choose_threshold(examples: Examples, probability: np.ndarray, trials: list[
     return tied[len(tied) // 2], curve  # the middle of the best thresholds
 
 
-def train(method: str, data: str | Path, out: str | Path, *, seed: int = 0, progress=None) -> dict[str, Any]:
-    """Fit `method`'s classifier on the dataset folder `data`; write the model file `out`."""
+def closed_loop_grid(threshold: float, window_s: float) -> list[tuple[float, float]]:
+    """The (threshold, minimum contact age s) points the closed loop tries."""
+    thresholds = sorted({round(min(max(threshold + d, CLOSED_LOOP_MIN), CLOSED_LOOP_MAX), 3)
+                         for d in CLOSED_LOOP_OFFSETS})
+    ages = sorted({round(f * window_s, 3) for f in CLOSED_LOOP_AGE_FRACTIONS})
+    return [(t, a) for a in ages for t in thresholds]
+
+
+def choose_closed_loop(points: list[dict[str, Any]], replay_threshold: float) -> dict[str, Any]:
+    """The best point by success; ties: the shortest minimum contact age (the least
+    change to the classifier), then the threshold nearest the replay's, then the lower."""
+    return min(points, key=lambda p: (-p["successes"], p["min_contact_age_s"],
+                                      round(abs(p["threshold"] - replay_threshold), 6), p["threshold"]))
+
+
+def _closed_loop_trial(item: tuple[int, Any]) -> tuple[int, str]:
+    from handover_sim.trial.run import run_trial
+
+    index, job = item
+    return index, run_trial(job).outcome
+
+
+def select_closed_loop(method: str, model_file: Path, replay_threshold: float, window_s: float,
+                       experiment: str | Path, *, workers: int = 1, progress=None) -> dict[str, Any]:
+    """Run `model_file` as `method`'s policy in `experiment`'s trials at every grid point;
+    return the grid's outcomes and the chosen point (`choose_closed_loop`)."""
+    from handover_sim.experiment.executors import make_executor
+    from handover_sim.experiment.plan import ContentResolver, plan_jobs
+    from handover_sim.experiment.protocol import load_experiment, resolve_names
+
+    grid = closed_loop_grid(replay_threshold, window_s)
+    jobs, config = [], None
+    for point, (threshold, age) in enumerate(grid):
+        config = load_experiment(experiment, {"methods": [method], f"policy.{method}.model_file": str(model_file),
+                                              f"policy.{method}.release_threshold": threshold,
+                                              f"policy.{method}.min_contact_age_s": age})
+        names = resolve_names(config)
+        population = names.at(config.population)
+        for held_out in ("study", "pilot"):  # the test set, and the draw the paper tunes on
+            if participants_file(population).resolve() == participants_file(held_out).resolve():
+                raise ConfigError(f"runs on the {held_out} draw: select on training draws only", file=experiment,
+                                  field="population")
+        jobs += [(point, job) for job in plan_jobs(config, names, resolver=ContentResolver())]
+    outcomes: list[list[str]] = [[] for _ in grid]
+    items = list(enumerate(jobs))
+    for index, outcome in make_executor("local", workers).map_unordered(_closed_loop_trial,
+                                                                         [(i, job) for i, (_, job) in items]):
+        outcomes[items[index][1][0]].append(outcome)
+        if progress:
+            progress()
+    points = [{"threshold": t, "min_contact_age_s": a, "trials": len(o), "successes": o.count("success"),
+               "premature_release": o.count("premature_release"), "no_release": o.count("no_release")}
+              for (t, a), o in zip(grid, outcomes)]
+    chosen = choose_closed_loop(points, replay_threshold)
+    return {"experiment": Path(experiment).name, "population": Path(config.population).name,
+            "master_seed": config.master_seed, "max_duration_s": config.trial.max_duration_s,
+            "trials_per_point": points[0]["trials"], "trials": sum(p["trials"] for p in points),
+            "tie_break": "most successes; then the shortest minimum contact age, the threshold nearest the "
+                         "replay's, the lower threshold",
+            "grid": points, "chosen": {"threshold": chosen["threshold"],
+                                       "min_contact_age_s": chosen["min_contact_age_s"]}}
+
+
+def train(method: str, data: str | Path, out: str | Path, *, seed: int = 0, progress=None,
+          closed_loop: str | Path | None = None, workers: int = 1, trial_progress=None) -> dict[str, Any]:
+    """Fit `method`'s classifier on the dataset folder `data`; write the model file `out`
+    (with `closed_loop`: its threshold and minimum contact age chosen in closed-loop
+    trials of that experiment, on `workers` processes)."""
     from threadpoolctl import threadpool_limits
 
     # One BLAS thread: the fits are small (15 features), and on a shared machine a
     # second thread made each L-BFGS iteration ~50x slower.
     with threadpool_limits(1):
-        return _train(method, data, out, seed=seed, progress=progress)
+        return _train(method, data, out, seed=seed, progress=progress, closed_loop=closed_loop, workers=workers,
+                      trial_progress=trial_progress)
 
 
-def _train(method: str, data: str | Path, out: str | Path, *, seed: int, progress) -> dict[str, Any]:
+def _train(method: str, data: str | Path, out: str | Path, *, seed: int, progress, closed_loop, workers,
+           trial_progress) -> dict[str, Any]:
     if method not in COLLECTOR_OF:
         raise ConfigError(f"unknown learned method {method!r}; allowed: {', '.join(COLLECTOR_OF)}", field="METHOD")
     collector = COLLECTOR_OF[method]
@@ -185,6 +274,23 @@ def _train(method: str, data: str | Path, out: str | Path, *, seed: int, progres
             "threshold_curve": curve,
         },
     }
+    if closed_loop is not None:
+        import tempfile
+        from dataclasses import replace
+
+        with tempfile.TemporaryDirectory(prefix="handover-sim-train-") as tmp:
+            provisional = Path(tmp) / "model.json"
+            provisional.write_text(json.dumps(content, indent=1) + "\n")
+            selection = select_closed_loop(method, provisional, threshold, window, closed_loop, workers=workers,
+                                           progress=trial_progress)
+        model = replace(model, threshold=selection["chosen"]["threshold"],
+                        min_contact_age_s=selection["chosen"]["min_contact_age_s"])
+        content["model"] = model.to_table()
+        info = content["training"]
+        info["replay_threshold"] = threshold
+        info["selection"] += ("; then threshold and minimum contact age by closed-loop success of the model as the "
+                              "method's policy in the trials of the closed_loop experiment (training draws)")
+        info["closed_loop"] = selection
     text = json.dumps(content, indent=1) + "\n"
     atomic_write(Path(out), lambda handle: handle.write(text.encode()))
     return content

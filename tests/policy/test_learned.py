@@ -59,6 +59,24 @@ def test_release_threshold_overrides_the_models(tmp_path):
     assert err.value.field == "release_threshold"
 
 
+def test_a_minimum_contact_age_holds_the_release_back(tmp_path):
+    """min_contact_age_s (the model file's, or the policy's override): no release before the
+    robot has sensed contact that long, then the classifier decides as before."""
+    path = _model_file(tmp_path / "m.json")
+    assert LearnedPassiveConfig(model_file=path).model.min_contact_age_s == 0.0  # files without it: none
+    config = LearnedPassiveConfig(model_file=path, min_contact_age_s=0.5)
+    released, _ = run(LearnedPassive(config), _lift(0.5, 0.8), hand_m=HAND, seconds=2.0)
+    # Contact from ~0.5 s; the classifier says firm from ~0.66 s, the age allows it from ~1.0 s.
+    assert released is not None and 1.0 <= released <= 1.04
+    table = json.loads(open(path).read())
+    table["model"]["min_contact_age_s"] = 0.25
+    (tmp_path / "aged.json").write_text(json.dumps(table))
+    assert LearnedActiveConfig(model_file=str(tmp_path / "aged.json")).model.min_contact_age_s == 0.25
+    with pytest.raises(ConfigError, match="≥ 0") as err:
+        LearnedPassiveConfig(model_file=path, min_contact_age_s=-0.1)
+    assert err.value.field == "min_contact_age_s"
+
+
 def test_learned_active_probes_exactly_as_active_sensing_until_it_releases(tmp_path):
     path = _model_file(tmp_path / "m.json", feature_set="force_motion")
     learned = LearnedActive(LearnedActiveConfig(model_file=path))

@@ -12,10 +12,11 @@ import pytest
 from handover_sim.dataset.folder import DatasetFolder
 from handover_sim.dataset.recorder import STEP_COLUMNS
 from handover_sim.errors import ConfigError
+from handover_sim.paths import POLICIES
 from handover_sim.policy.learned.features import ForceWindow
 from handover_sim.policy.learned.model import load_model
 from handover_sim.training.examples import build_examples
-from handover_sim.training.fit import train
+from handover_sim.training.fit import choose_closed_loop, closed_loop_grid, select_closed_loop, train
 
 
 def _synthetic_dataset(out, *, population="scenarios/train_test.toml", seed=5):
@@ -120,3 +121,60 @@ def test_the_window_a_policy_fills_gives_the_trained_features(tiny):
     later = rows[rows.step == int(round(examples.time_s[0] * 1000)) + 760]
     assert bool(later.firm_now.iloc[0]) == bool(examples.y[0])
     assert isinstance(rows, pd.DataFrame)
+
+
+def test_the_closed_loop_grid_surrounds_the_replays_threshold():
+    grid = closed_loop_grid(0.9, 1.0)
+    assert sorted({t for t, _ in grid}) == [0.8, 0.85, 0.9, 0.95]
+    assert sorted({a for _, a in grid}) == [0.0, 0.25, 0.5]  # none, a quarter, half the window
+    assert len(grid) == 12
+    assert max(t for t, _ in closed_loop_grid(0.97, 0.5)) == 0.98  # clipped
+
+
+def test_the_closed_loop_choice_takes_the_most_successes_then_the_documented_tie_break():
+    def point(t, a, wins):
+        return {"threshold": t, "min_contact_age_s": a, "successes": wins}
+
+    points = [point(0.8, 0.0, 20), point(0.9, 0.25, 22), point(0.85, 0.5, 22), point(0.95, 0.25, 22)]
+    # Most successes (22); of those the shortest age (0.25); then nearest the replay's 0.9.
+    assert choose_closed_loop(points, 0.9) == points[1]
+    assert choose_closed_loop(points, 0.96) == points[3]
+    # Equally near: the lower threshold.
+    assert choose_closed_loop([point(0.95, 0.0, 5), point(0.85, 0.0, 5)], 0.9)["threshold"] == 0.85
+
+
+def test_closed_loop_selection_refuses_the_study_and_pilot_draws(tmp_path):
+    for population in ("study", "pilot"):
+        experiment = tmp_path / f"{population}.toml"
+        experiment.write_text(f'''name = "x"\npopulation = "{population}"\nparticipants = "all"\n'''
+                              '''objects = ["mug"]\nobjects_per_participant = 1\n'''
+                              f'''participants_per_object = {4 if population == "pilot" else 12}\n'''
+                              '''methods = ["learned_passive"]\nmaster_seed = 1\n''')
+        with pytest.raises(ConfigError, match=f"{population} draw"):
+            select_closed_loop("learned_passive", POLICIES / "learned_passive_model.json", 0.9, 1.0, experiment)
+
+
+@pytest.mark.slow  # 2 × 12 closed-loop trials of up to 10 s simulated (~1 min on a shared 2-core machine)
+def test_train_with_the_closed_loop_twice_gives_the_same_file_and_records_its_grid(tiny, tmp_path):
+    """The whole `train --closed-loop` path is deterministic: the trials are seeded, the
+    choice a pure function of their outcomes. One training participant × one object."""
+    from handover_sim.paths import ROOT
+
+    experiment = tmp_path / "select.toml"
+    experiment.write_text(f'name = "select"\npopulation = "{ROOT / "scenarios/train_3001.toml"}"\n'
+                          'participants = ["T01"]\nobjects = ["mug"]\nobjects_per_participant = 1\n'
+                          'participants_per_object = 1\nmethods = ["learned_passive"]\nmaster_seed = 3002\n'
+                          '[trial]\nmax_duration_s = 10.0\n')
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    train("learned_passive", tiny, a, seed=3, closed_loop=experiment, workers=2)
+    train("learned_passive", tiny, b, seed=3, closed_loop=experiment, workers=1)
+    assert a.read_bytes() == b.read_bytes()
+    info = json.loads(a.read_text())["training"]
+    loop = info["closed_loop"]
+    assert loop["trials"] == 12 and loop["trials_per_point"] == 1 and loop["population"] == "train_3001.toml"
+    model, _ = load_model(a)
+    assert (model.threshold, model.min_contact_age_s) == (loop["chosen"]["threshold"],
+                                                          loop["chosen"]["min_contact_age_s"])
+    assert choose_closed_loop(loop["grid"], info["replay_threshold"]) == next(
+        p for p in loop["grid"] if (p["threshold"], p["min_contact_age_s"]) == (model.threshold,
+                                                                                 model.min_contact_age_s))

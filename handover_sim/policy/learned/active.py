@@ -31,6 +31,8 @@ class LearnedActiveConfig:
     model_file: str = "learned_active_model.json"
     #: Release when p ≥ this; None: the model file's threshold.
     release_threshold: float | None = None
+    #: No release before contact has lasted this long (s); None: the model file's.
+    min_contact_age_s: float | None = None
     #: The probing motion: active_sensing's parameters (its firmness rate is the
     #: classifier's rate; its firmness targets are unused).
     probing: ActiveSensingConfig = field(default_factory=ActiveSensingConfig)
@@ -38,7 +40,7 @@ class LearnedActiveConfig:
     model: ReleaseModel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        load_release_model(self, self.release_threshold)
+        load_release_model(self, self.release_threshold, self.min_contact_age_s)
 
     @property
     def controller(self) -> ControllerConfig:
@@ -68,9 +70,9 @@ class ClassifiedProbing(ActiveSensing):
         return super().step(obs)
 
     def release_check(self, obs: Observation) -> bool:
-        if not self.window.in_contact:
-            return False
         model = self.release_model
+        if not self.window.in_contact or obs.time_s - self.window.contact_time_s < model.min_contact_age_s:
+            return False
         self.probability = model.probability(self.window.features(self._load_n, model.feature_set))
         return self.probability >= model.threshold
 

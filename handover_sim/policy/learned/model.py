@@ -45,6 +45,10 @@ class ReleaseModel:
     #: The training target's look-ahead (s): the label at the fingers' opening, this
     #: long after the decision.
     horizon_s: float
+    #: No release before the robot has sensed contact this long (s; 0: none). Chosen with
+    #: the threshold by closed-loop success on training draws (`handover-sim train
+    #: --closed-loop`); files written before it existed hold none (0).
+    min_contact_age_s: float = 0.0
 
     def __post_init__(self) -> None:
         n = len(FEATURE_SETS.get(self.feature_set, ()))
@@ -57,6 +61,8 @@ class ReleaseModel:
                                   f"{len(getattr(self, name))}", field=f"model.{name}")
         if not 0 < self.threshold < 1:
             raise ConfigError(f"must be in (0, 1), got {self.threshold}", field="model.threshold")
+        if not self.min_contact_age_s >= 0:
+            raise ConfigError(f"must be ≥ 0 s, got {self.min_contact_age_s}", field="model.min_contact_age_s")
         if not self.window_s > 0:
             raise ConfigError(f"must be > 0 s, got {self.window_s}", field="model.window_s")
         object.__setattr__(self, "_mean", np.asarray(self.mean, dtype=float))
@@ -69,7 +75,8 @@ class ReleaseModel:
     def to_table(self) -> dict[str, Any]:
         return {"feature_set": self.feature_set, "window_s": self.window_s, "mean": list(self.mean),
                 "scale": list(self.scale), "coef": list(self.coef), "intercept": self.intercept,
-                "threshold": self.threshold, "horizon_s": self.horizon_s}
+                "threshold": self.threshold, "horizon_s": self.horizon_s,
+                "min_contact_age_s": self.min_contact_age_s}
 
 
 def load_model(path: str | Path) -> tuple[ReleaseModel, dict[str, Any]]:
@@ -84,7 +91,8 @@ def load_model(path: str | Path) -> tuple[ReleaseModel, dict[str, Any]]:
         model = ReleaseModel(feature_set=str(table["feature_set"]), window_s=float(table["window_s"]),
                              mean=tuple(map(float, table["mean"])), scale=tuple(map(float, table["scale"])),
                              coef=tuple(map(float, table["coef"])), intercept=float(table["intercept"]),
-                             threshold=float(table["threshold"]), horizon_s=float(table["horizon_s"]))
+                             threshold=float(table["threshold"]), horizon_s=float(table["horizon_s"]),
+                             min_contact_age_s=float(table.get("min_contact_age_s", 0.0)))
     except (ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"is not a release-model file ({type(err).__name__}: {err})", file=path,
                           field="model_file") from None

@@ -35,6 +35,8 @@ class LearnedPassiveConfig:
     model_file: str = "learned_passive_model.json"
     #: Release when p ≥ this; None: the model file's threshold.
     release_threshold: float | None = None
+    #: No release before contact has lasted this long (s); None: the model file's.
+    min_contact_age_s: float | None = None
     #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding (as the baselines).
     contact_threshold_n: float = 0.5
     #: How the reference holds on contact: "latch" (q at contact onset) or "follow".
@@ -51,7 +53,7 @@ class LearnedPassiveConfig:
     def __post_init__(self) -> None:
         check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
         check_rates(self)
-        load_release_model(self, self.release_threshold)
+        load_release_model(self, self.release_threshold, self.min_contact_age_s)
 
 
 class LearnedPassive(ThresholdPolicy):
@@ -77,9 +79,10 @@ class LearnedPassive(ThresholdPolicy):
         return super().step(obs)
 
     def release_signal(self, obs: Observation) -> float:
-        if not self._window.in_contact:
+        window = self._window
+        if not window.in_contact or obs.time_s - window.contact_time_s < self._model.min_contact_age_s:
             return 0.0
-        return self._model.probability(self._window.features(self._load_n, self._model.feature_set))
+        return self._model.probability(window.features(self._load_n, self._model.feature_set))
 
     def fires(self, signal: float) -> bool:
         return signal >= self._model.threshold
