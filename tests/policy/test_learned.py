@@ -119,6 +119,11 @@ def test_shipped_models_are_small_and_say_what_they_were_trained_on(method):
     assert training["populations"] and all(p.startswith("train_") for p in training["populations"])
     assert training["collector"] == {"learned_passive": "hold", "learned_active": "probe"}[method]
     assert 0 < config.model.threshold < 1
+    # Threshold and minimum contact age chosen in closed loop on training draws, as recorded.
+    loop = training["closed_loop"]
+    assert loop["population"].startswith("train_") and loop["trials"] == len(loop["grid"]) * loop["trials_per_point"]
+    assert (config.model.threshold, config.model.min_contact_age_s) == (loop["chosen"]["threshold"],
+                                                                        loop["chosen"]["min_contact_age_s"])
 
 
 def test_learned_active_probes_with_active_sensings_file_values():
