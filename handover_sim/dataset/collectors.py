@@ -19,39 +19,26 @@ release as in a protocol.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Any
 
-from handover_sim.config import check
 from handover_sim.errors import ConfigError
 from handover_sim.policy.active_sensing.policy import ActiveSensing
-from handover_sim.policy.baselines.threshold import ThresholdPolicy, check_rates
+from handover_sim.policy.baselines.threshold import ReachHoldConfig, ThresholdPolicy
 from handover_sim.policy.interface import Policy
-from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.sensing.observation import Observation
 
 __all__ = ["COLLECTORS", "HoldCollector", "HoldConfig", "ProbeCollector", "collector"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class HoldConfig:
-    """The threshold baselines' reach and hold (policies/force_thr.toml's values)."""
+class HoldConfig(ReachHoldConfig):
+    """The threshold baselines' reach and hold (`ReachHoldConfig`, policies/force_thr.toml's
+    values), with a slower release check."""
 
-    #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding.
-    contact_threshold_n: float = 0.5
-    #: How the reference holds on contact: "latch" (q at contact onset) or "follow".
-    contact_hold: Literal["latch", "follow"] = "latch"
-    #: Rate of the reach/hold decision (Hz), the baselines' 10 Hz.
-    decision_rate_hz: float = 10.0
     #: The (never firing) release check runs with the hold decision: one policy step per
     #: 100 ms, the cheapest loop (the dataset reads the robot's observations from frames).
     release_check_rate_hz: float = 10.0
-    #: Robot controller parameters (the gains shared by all methods).
-    controller: ControllerConfig = field(default_factory=pilot_tuned)
-
-    def __post_init__(self) -> None:
-        check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
-        check_rates(self)
 
 
 class HoldCollector(ThresholdPolicy):

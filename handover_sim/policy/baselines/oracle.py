@@ -12,37 +12,20 @@ latency after the decision). Reports show it apart from the compared methods.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
 
-from handover_sim.config import check
-from handover_sim.policy.baselines.threshold import ThresholdPolicy, check_rates
+from handover_sim.policy.baselines.threshold import ReachHoldConfig, ThresholdPolicy
 from handover_sim.policy.interface import GroundTruthNow
-from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.sensing.observation import Observation
 
 __all__ = ["Oracle", "OracleConfig"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class OracleConfig:
-    """Parameters of the oracle: the baselines' reach and hold; the release needs none."""
-
-    #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding (as the baselines).
-    contact_threshold_n: float = 0.5
-    #: How the reference holds on contact: "latch" (q at contact onset) or "follow".
-    contact_hold: Literal["latch", "follow"] = "latch"
-    #: Rate of the reach/hold decision (Hz), the baselines' 10 Hz.
-    decision_rate_hz: float = 10.0
-    #: Rate of the release check (Hz): every 1 kHz step, so it lets go at the first step
-    #: the label holds.
-    release_check_rate_hz: float = 1000.0
-    #: Robot controller parameters (the gains shared by all methods).
-    controller: ControllerConfig = field(default_factory=pilot_tuned)
-
-    def __post_init__(self) -> None:
-        check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
-        check_rates(self)
+class OracleConfig(ReachHoldConfig):
+    """Parameters of the oracle: the baselines' reach and hold (`ReachHoldConfig`); the
+    release needs none. Its release check runs every 1 kHz step (the shared default), so
+    it lets go at the first step the label holds."""
 
 
 class Oracle(ThresholdPolicy):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -14,8 +14,38 @@ from handover_sim.policy.interface import PolicyDiagnostics, RateClock, Separabl
 from handover_sim.config import check
 from handover_sim.physics import STEP_RATE_HZ, steps_per_period
 from handover_sim.policy.reach import ContactHold
+from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 
-__all__ = ["ThresholdDiagnostics", "ThresholdPolicy", "check_rates"]
+__all__ = ["ReachHoldConfig", "ThresholdDiagnostics", "ThresholdPolicy", "check_rates"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReachHoldConfig:
+    """The reach and hold shared by every `ThresholdPolicy` (force_thr, weight_thr, the
+    oracle, learned_passive, the dataset's ``hold`` collector): its fields, defaults and
+    checks, defined once. A policy's config subclasses it, adding its release fields
+    (and overriding a default, e.g. ``release_check_rate_hz``, by redeclaring the field).
+
+    The fields stay flat in the subclass (dataclass inheritance), so a config's
+    canonical content, and the policy component of a trial's fingerprint
+    (`handover_sim.trial.fingerprint`), is what it was when each config declared them:
+    tests/policy/test_reach_hold_config.py checks it against the fingerprints of 492d505.
+    """
+
+    #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding.
+    contact_threshold_n: float = 0.5
+    #: How the reference holds on contact: "latch" (q at contact onset) or "follow" (q each decision).
+    contact_hold: Literal["latch", "follow"] = "latch"
+    #: Rate of the reach/hold decision (Hz), the baselines' 10 Hz.
+    decision_rate_hz: float = 10.0
+    #: Rate of the release check (Hz), at most the 1 kHz step rate.
+    release_check_rate_hz: float = 1000.0
+    #: Robot controller parameters (the gains shared by all methods).
+    controller: ControllerConfig = field(default_factory=pilot_tuned)
+
+    def __post_init__(self) -> None:
+        check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
+        check_rates(self)
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)

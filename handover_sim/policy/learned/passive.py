@@ -13,44 +13,33 @@ threshold. It is trained on ``hold`` datasets of training draws only (README,
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
-from handover_sim.config import check
-from handover_sim.policy.baselines.threshold import ThresholdPolicy, check_rates
+from handover_sim.policy.baselines.threshold import ReachHoldConfig, ThresholdPolicy
 from handover_sim.policy.interface import RateClock
 from handover_sim.policy.learned.config import load_release_model
 from handover_sim.policy.learned.features import SAMPLE_RATE_HZ, ForceWindow
 from handover_sim.policy.learned.model import ReleaseModel
-from handover_sim.robot.controller_config import ControllerConfig, pilot_tuned
 from handover_sim.sensing.observation import Action, Observation
 
 __all__ = ["LearnedPassive", "LearnedPassiveConfig"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class LearnedPassiveConfig:
-    """Parameters of learned_passive (policies/learned_passive.toml)."""
+class LearnedPassiveConfig(ReachHoldConfig):
+    """Parameters of learned_passive (policies/learned_passive.toml): the model and its
+    threshold; the reach and hold's are `ReachHoldConfig`'s (the baselines')."""
 
     #: The trained model (JSON, `handover-sim train`); relative paths are in policies/.
     model_file: str = "learned_passive_model.json"
     #: Release when p ≥ this; None: the model file's threshold.
     release_threshold: float | None = None
-    #: Contact when ‖f‖ ≥ this (N): switches from vision reach to holding (as the baselines).
-    contact_threshold_n: float = 0.5
-    #: How the reference holds on contact: "latch" (q at contact onset) or "follow".
-    contact_hold: Literal["latch", "follow"] = "latch"
-    #: Rate of the reach/hold decision (Hz), the baselines' 10 Hz.
-    decision_rate_hz: float = 10.0
     #: Rate of the classifier's release check (Hz).
     release_check_rate_hz: float = 50.0
-    #: Robot controller parameters (the gains shared by all methods).
-    controller: ControllerConfig = field(default_factory=pilot_tuned)
     #: The model read from ``model_file`` (set on construction; jobs carry it).
     model: ReleaseModel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        check(self.contact_threshold_n > 0, "contact_threshold_n", f"must be > 0 N, got {self.contact_threshold_n}")
-        check_rates(self)
+        super().__post_init__()
         load_release_model(self, self.release_threshold)
 
 
