@@ -1,8 +1,9 @@
 """The synthetic human receiver (docs/human.md): hand model (``hand_model``, ``hand``),
 behaviour primitives (``primitives/``, one file each, one registry), the agent that
-sequences them (``agent`` with ``plan``, ``aim``, ``motion``, ``forces``), the behaviour
-library (``behaviours``), participants (``profile``) and the population model they are
-drawn from (``population``), ground-truth labels (``labels``).
+sequences them (``agent`` with ``plan``, ``aim``, ``motion``, ``forces``; its typed
+state in ``state``), the behaviour library (``behaviours``), participants
+(``profile``) and the population model they are drawn from (``population``),
+ground-truth labels (``labels``).
 
 Run-time loop (driven by the trial runner)::
 
@@ -11,7 +12,7 @@ Run-time loop (driven by the trial runner)::
     hand = HumanHand(model, data)
     agent = HumanAgent(profile, load_behaviours(), object_spec, rng)
     agent.reset(t_s=data.time, hand_pos_m=hand.grasp_position(), object_pos_m=…, object_xmat=…)
-    every agent.c.update_period_steps physics steps (the person's update rate; the
+    every agent.constants.update_period_steps physics steps (the person's update rate; the
     command holds in between):
                 hand.apply(agent.step(data.time, hand.sense("object", data.time)))
 """

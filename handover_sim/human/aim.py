@@ -1,11 +1,12 @@
 """Where the human aims: the geometry of the object as the person believes it to be.
 
-The agent keeps an aim pose (``aim_pos``, ``aim_xmat``: the announced object pose plus
-the person's aim error, replaced by the felt pose once touched) and plans every
-pre-pose from it and the object facts it was told (`handover_sim.human.plan.ObjectFacts`).
-`AimGeometry` holds those computations; it is mixed into `HumanAgent`, which owns the
-state it reads (``aim_pos``, ``aim_xmat``, ``obj``, ``c``, ``draw``, ``tilt_rad``,
-``offset_m``).
+The agent keeps an aim pose (``aim.pos``, ``aim.xmat`` of its `AimState`: the announced
+object pose plus the person's aim error, replaced by the felt pose once touched) and
+plans every pre-pose from it and the object facts it was told
+(`handover_sim.human.plan.ObjectFacts`). `AimGeometry` holds those computations (read
+only); it is mixed into `HumanAgent`, which owns the state it reads (``aim``, ``obj``,
+``constants``, ``draw``: the palm tilt and edge offset of a touch from below are drawn
+once per trial).
 """
 
 from __future__ import annotations
@@ -32,34 +33,34 @@ class AimGeometry:
 
     def grasp_point(self) -> np.ndarray:
         cx, cy, _ = self.obj.region_centre_m
-        return self.aim_pos + self.aim_xmat @ np.array([cx, cy, self.draw.grasp_height_m])
+        return self.aim.pos + self.aim.xmat @ np.array([cx, cy, self.draw.grasp_height_m])
 
     def region_centre(self) -> np.ndarray:
-        return self.aim_pos + self.aim_xmat @ np.asarray(self.obj.region_centre_m)
+        return self.aim.pos + self.aim.xmat @ np.asarray(self.obj.region_centre_m)
 
     def half_extents(self) -> np.ndarray:
         """Half extents of the receiver's region along the world axes (m)."""
-        return np.abs(self.aim_xmat) @ np.asarray(self.obj.region_half_m)
+        return np.abs(self.aim.xmat) @ np.asarray(self.obj.region_half_m)
 
     def front_x(self) -> float:
         """World x of the region's face toward the person (+x)."""
         return float(self.region_centre()[0] + self.half_extents()[0])
 
     def bottom_z(self) -> float:
-        return float(self.aim_pos[2])
+        return float(self.aim.pos[2])
 
     def front_prepose(self) -> np.ndarray:
         g = self.grasp_point()
-        return np.array([self.front_x() + PALM_FACE_OFFSET_M + self.c.pregrasp_clearance_m, g[1], g[2]])
+        return np.array([self.front_x() + PALM_FACE_OFFSET_M + self.constants.pregrasp_clearance_m, g[1], g[2]])
 
     def approach_goal(self) -> np.ndarray:
         """Where the palm would touch the expected face, plus the groping depth."""
         g = self.grasp_point()
-        return np.array([self.front_x() - PALM_FACE_OFFSET_M - self.c.search_depth_m, g[1], g[2]])
+        return np.array([self.front_x() - PALM_FACE_OFFSET_M - self.constants.search_depth_m, g[1], g[2]])
 
     def palm_up(self) -> np.ndarray:
         """Wrist angles of the touch from below: palm up, tilted toward the person."""
-        return np.array([0.0, math.pi / 2 + self.tilt_rad, 0.0])
+        return np.array([0.0, math.pi / 2 + self.draw.palm_tilt_rad, 0.0])
 
     def below_prepose(self) -> np.ndarray:
         """Grasp-centre target that puts the palm's raised edge (toward −x, the robot)
@@ -69,10 +70,10 @@ class AimGeometry:
         palm normal is (sin t, 0, cos t), the hand's z axis (cos t, 0, −sin t) and its x
         axis (−sin t, 0, −cos t); the raised edge is the palm's −z edge."""
         centre = self.region_centre()
-        t = self.tilt_rad
+        t = self.draw.palm_tilt_rad
         # The edge stays under the bottom: at most 80 % of the region's half depth out.
-        offset = min(self.offset_m, 0.8 * self.half_extents()[0])
-        edge = np.array([centre[0] - offset, centre[1], self.bottom_z() - self.c.below_clearance_m])
+        offset = min(self.draw.contact_offset_m, 0.8 * self.half_extents()[0])
+        edge = np.array([centre[0] - offset, centre[1], self.bottom_z() - self.constants.below_clearance_m])
         face = edge + PALM_HALF_HEIGHT_M * np.array([math.cos(t), 0.0, -math.sin(t)])
         return face + PALM_FACE_OFFSET_M * np.array([math.sin(t), 0.0, math.cos(t)])
 

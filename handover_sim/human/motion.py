@@ -1,9 +1,11 @@
 """How the human's hand moves: rate-limited motion of the impedance target along
 waypoints (transport to a pre-pose, slowing to the approach speed near the goal).
 
-`Motion` is mixed into `HumanAgent`, which owns the state it reads and writes
-(``target``, ``rpy``, ``waypoints``, ``phase``, ``t_phase``, ``c``, ``draw``); the
-front face and bottom of the object come from `handover_sim.human.aim.AimGeometry`.
+`Motion` is mixed into `HumanAgent`: its methods read the agent's state (``hand``, a
+`HandIntent`; ``motion``, a `MotionState`; ``constants``; ``draw``) and *return* the
+next target, wrist angles and remaining path; they write nothing (a primitive puts
+what they return into its `Command`, which the agent applies). The front face and
+bottom of the object come from `handover_sim.human.aim.AimGeometry`.
 """
 
 from __future__ import annotations
@@ -13,15 +15,13 @@ import math
 import numpy as np
 
 from handover_sim.human.hand_model import PALM_FACE_OFFSET_M
-from handover_sim.human.phase import PhaseName
+from handover_sim.human.state import Waypoint
 
 # A waypoint is reached when the target is within this distance / angle.
 REACHED_M = 1e-4
 REACHED_RAD = 1e-3
 # Lateral distance (m) in front of the object's face used to go around it.
 AROUND_M = 0.08
-
-Waypoint = tuple[np.ndarray, np.ndarray, float]
 
 
 class Motion:
@@ -33,53 +33,63 @@ class Motion:
         closer to the object, or comes to ``slowdown_distance_m`` in front of the goal if
         it is farther, then moves straight in. A change of wrist orientation happens out
         in front of the object (and, turning palm up, below its bottom)."""
-        here = self.target
+        here, here_rpy = self.hand.target, self.hand.rpy
+        slowdown = self.constants.slowdown_distance_m
         points = []
-        if rpy[1] != self.rpy[1]:
+        if rpy[1] != here_rpy[1]:
             out_x = self.front_x() + PALM_FACE_OFFSET_M + AROUND_M
             if here[0] < out_x:
-                points.append((np.array([out_x, here[1], here[2]]), self.rpy.copy(), speed))
+                points.append((np.array([out_x, here[1], here[2]]), here_rpy.copy(), speed))
             low = min(goal[2], self.bottom_z() - 0.06) if rpy[1] > 0 else goal[2]
             points.append((np.array([out_x, goal[1], low]), rpy.copy(), speed))
         elif rpy[1] == 0.0:
             if here[0] < goal[0]:
                 points.append((np.array([goal[0], here[1], here[2]]), rpy.copy(), speed))
-            elif here[0] > goal[0] + self.c.slowdown_distance_m:
-                points.append((goal + np.array([self.c.slowdown_distance_m, 0.0, 0.0]), rpy.copy(), speed))
+            elif here[0] > goal[0] + slowdown:
+                points.append((goal + np.array([slowdown, 0.0, 0.0]), rpy.copy(), speed))
         points.append((goal.copy(), rpy.copy(), speed))
         return points
 
-    def go(self, waypoints, phase: PhaseName, t: float) -> None:
-        """Follow ``waypoints`` (see `transport`) in ``phase`` from ``t``."""
-        self.waypoints = list(waypoints)
-        self.enter(phase, t)
+    def moved(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> tuple[np.ndarray, np.ndarray, bool]:
+        """(target, wrist angles, there): the hand's target after a rate-limited move of
+        ``dt`` toward (goal, rpy) from where it is; ``there`` when it arrived."""
+        return move(self.hand.target, self.hand.rpy, goal, rpy, speed, dt, self.constants.rotation_speed_rad_per_s)
 
-    def move(self, goal: np.ndarray, rpy: np.ndarray, speed: float, dt: float) -> bool:
-        """Rate-limited target motion toward (goal, rpy); True when there."""
-        delta = goal - self.target
-        dist = _norm(delta)
-        step = speed * dt
-        self.target = goal.copy() if dist <= step else self.target + delta * (step / dist)
-        drpy = rpy - self.rpy
-        ang = _max_abs(drpy)
-        rstep = self.c.rotation_speed_rad_per_s * dt
-        self.rpy = rpy.copy() if ang <= rstep else self.rpy + drpy * (rstep / ang)
-        return _norm(goal - self.target) < REACHED_M and _max_abs(rpy - self.rpy) < REACHED_RAD
-
-    def transport(self, dt: float) -> bool:
-        """Follow the waypoints; the last one is approached slowing down to the
-        approach speed over ``slowdown_distance_m``."""
-        while self.waypoints:
-            goal, rpy, speed = self.waypoints[0]
-            if len(self.waypoints) == 1:
+    def along_path(self, dt: float) -> tuple[np.ndarray, np.ndarray, tuple[Waypoint, ...], bool]:
+        """(target, wrist angles, remaining waypoints, done) after following the path for
+        ``dt``; the last waypoint is approached slowing down to the approach speed over
+        ``slowdown_distance_m``."""
+        target, rpy, path = self.hand.target, self.hand.rpy, self.motion.waypoints
+        c = self.constants
+        rotation = c.rotation_speed_rad_per_s
+        i, n = 0, len(path)
+        while i < n:
+            goal, goal_rpy, speed = path[i]
+            if i == n - 1:
                 slow = self.draw.approach_speed_m_per_s
-                dist = _norm(goal - self.target)
-                speed = max(slow, min(speed, slow + (speed - slow) * dist / max(self.c.slowdown_distance_m, 1e-6)))
-            if not self.move(goal, rpy, speed, dt):
-                return False
-            self.waypoints.pop(0)
+                dist = _norm(goal - target)
+                speed = max(slow, min(speed, slow + (speed - slow) * dist / max(c.slowdown_distance_m, 1e-6)))
+            target, rpy, there = move(target, rpy, goal, goal_rpy, speed, dt, rotation)
+            if not there:
+                return target, rpy, (path[i:] if i else path), False
+            i += 1
             dt = 0.0
-        return True
+        return target, rpy, (), True
+
+
+def move(target: np.ndarray, rpy: np.ndarray, goal: np.ndarray, goal_rpy: np.ndarray, speed: float, dt: float,
+         rotation_speed: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Rate-limited motion of (target, rpy) toward (goal, goal_rpy) for ``dt``: the new
+    (target, rpy) (new arrays) and whether they arrived."""
+    delta = goal - target
+    dist = _norm(delta)
+    step = speed * dt
+    target = goal.copy() if dist <= step else target + delta * (step / dist)
+    drpy = goal_rpy - rpy
+    ang = _max_abs(drpy)
+    rstep = rotation_speed * dt
+    rpy = goal_rpy.copy() if ang <= rstep else rpy + drpy * (rstep / ang)
+    return target, rpy, _norm(goal - target) < REACHED_M and _max_abs(goal_rpy - rpy) < REACHED_RAD
 
 
 def _norm(v: np.ndarray) -> float:

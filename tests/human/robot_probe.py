@@ -93,7 +93,7 @@ class ProbeTrial:
             t = tr.time_s
             rig.begin_step()
             step = round(t / rig.dt)
-            if (step - 1) % self.agent.c.update_period_steps == 0:  # the human's rate, as in the trial loop
+            if (step - 1) % self.agent.constants.update_period_steps == 0:  # the human's rate, as in the trial loop
                 hand.apply(self.agent.step(t, self.sense))
             obs = tr.observation = rig.observation(t, rig.camera.update(t, hand.palm_position()))
             self.force = obs.force_n

@@ -89,7 +89,7 @@ def _trajectory(profile, directory, seed: int, seconds: float = 3.0):
     rows = []
     for _ in range(int(seconds / 0.01)):
         p.step(10)
-        rows.append(np.concatenate([p.agent.target, p.agent.rpy, p.agent.pads, p.data.qpos]))
+        rows.append(np.concatenate([p.agent.hand.target, p.agent.hand.rpy, p.agent.hand.pads, p.data.qpos]))
     assert p.applied_forces_zero()  # only contacts push
     return np.array(rows), list(p.agent.events)
 
@@ -116,7 +116,7 @@ def test_object_facts_from_catalogue(objects):
 def _preshaped_gap(agent: HumanAgent) -> float:
     """Pad closure the agent pre-shapes to: each pad ``aperture_margin_m`` outside the
     wider of the receiver's region and the whole object (along world y, palm forward)."""
-    half = max(float(agent.half_extents()[1]), float((np.abs(agent.aim_xmat) @ np.asarray(agent.obj.half_size_m))[1]))
+    half = max(float(agent.half_extents()[1]), float((np.abs(agent.aim.xmat) @ np.asarray(agent.obj.half_size_m))[1]))
     return PAD_TRAVEL_M - half - agent.draw.aperture_margin_m
 
 
@@ -147,8 +147,8 @@ def test_arm_damping_rises_to_the_hold_ratio_while_gripping(person, library):
     agent = _agent(person, library, 0, behaviour="firm_grasp")
     hand = np.array([0.9, 0.0, 0.85])
     assert agent.step(0.001, _no_touch(0.001, hand)).damping_scale == 1.0
-    agent.gripping = True
-    agent.close_n, agent.grip_n = 1.0, 1.0
+    agent.grip.closed = True
+    agent.grip.closing_force_n, agent.grip.force_n = 1.0, 1.0
     expected = agent.draw.hold_damping_ratio / person.arm.damping_ratio
     assert expected > 1.0
     assert agent.step(0.002, _no_touch(0.002, hand)).damping_scale == pytest.approx(expected)
@@ -159,7 +159,7 @@ def test_object_lowered_onto_the_upturned_palm_does_not_stop_the_way_to_the_gras
     the hand goes on around to grasp instead of pausing at every such touch."""
     agent = _agent(person, library, 0, behaviour="firm_grasp")
     hand = np.array([0.55, 0.0, 0.85])
-    agent.rpy = agent.palm_up()
+    agent.hand.rpy = agent.palm_up()
     agent.start_primitive("firm_grasp", 0.5)
     assert agent.phase == Phase.TRANSPORT == "transport"
     touch = replace(_no_touch(0.501, hand), palm_n=1.0, force_on_hand_n=np.array([0.0, 0.0, -1.0]))
@@ -177,11 +177,12 @@ def test_step_command_sets_every_field_like_the_constructor(person, library):
 
     agent = _agent(person, library, 3)
     command = agent.step(0.001, _no_touch(0.001, np.array([0.9, 0.0, 0.85])))
-    reference = HandCommand(target_pos_m=agent.target.copy(), target_rpy_rad=agent.rpy.copy(),
-                            pad_force_n=agent.pads.copy(), damping_scale=command.damping_scale)
+    hand = agent.hand
+    reference = HandCommand(target_pos_m=hand.target.copy(), target_rpy_rad=hand.rpy.copy(),
+                            pad_force_n=hand.pads.copy(), damping_scale=command.damping_scale)
     for f in fields(HandCommand):
         np.testing.assert_array_equal(getattr(command, f.name), getattr(reference, f.name))
-    assert command.target_pos_m is not agent.target and command.pad_force_n is not agent.pads
+    assert command.target_pos_m is not hand.target and command.pad_force_n is not hand.pads
     assert set(vars(command)) == {f.name for f in fields(HandCommand)}
 
 

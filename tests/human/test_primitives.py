@@ -83,3 +83,62 @@ def test_a_registered_primitive_runs_in_a_trial(knock):
     assert np.median(pressed[len(pressed) // 2:]) == pytest.approx(3.0, rel=0.35)
     assert result.peak_lateral_force_n > 1.5  # the robot's observer felt the push
     assert not watch.applied
+
+
+def _foreign_writes(source: str) -> list[str]:
+    """Assignments in ``source`` that write into another object, as ``line: text``. Allowed
+    targets: plain names, ``self.x`` (the primitive's own state) and an item of a local
+    array the function made (``goal[2] = …``); anything else (``v.hand.target``,
+    ``self.view.x``, ``sense.palm_n``, an item of a parameter or of an attribute) is not."""
+    import ast
+
+    writes = []
+    for func in ast.walk(ast.parse(source)):
+        if not isinstance(func, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        params = {a.arg for a in func.args.posonlyargs + func.args.args + func.args.kwonlyargs}
+        for node in ast.walk(func):
+            if isinstance(node, ast.Assign):
+                targets = node.targets
+            elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+                targets = [node.target]
+            else:
+                continue
+            leaves = [leaf for t in targets for leaf in (t.elts if isinstance(t, ast.Tuple) else [t])]
+            for leaf in leaves:
+                own = (isinstance(leaf, ast.Name)
+                       or (isinstance(leaf, ast.Attribute) and isinstance(leaf.value, ast.Name) and leaf.value.id == "self")
+                       or (isinstance(leaf, ast.Subscript) and isinstance(leaf.value, ast.Name)
+                           and leaf.value.id not in params))
+                if not own:
+                    writes.append(f"{node.lineno}: {ast.unparse(node)}")
+    return writes
+
+
+def test_no_primitive_writes_another_objects_attributes():
+    """A primitive reads the agent through its view and returns a `Command`: it assigns
+    only its own attributes (``self.x = …``) and its own locals, never the view's state
+    (``v.hand.target = …``, ``self.view.pads[:] = …``)."""
+    import inspect
+    from pathlib import Path
+
+    import handover_sim.human.primitives as package
+    import tests.human.extra_primitive as extra
+
+    files = sorted(Path(package.__file__).parent.glob("*.py")) + [Path(extra.__file__)]
+    files = [f for f in files if f.name != "__init__.py"]  # the registry
+    assert len(files) >= 8
+    for path in files:
+        assert _foreign_writes(path.read_text()) == [], path.name
+    # The check sees the writes a primitive must not make.
+    bad = inspect.cleandoc('''
+        def step(self, t, dt, sense):
+            v = self.view
+            v.hand.target = sense.grasp_pos_m
+            self.view.hand.pads[:] = 0.0
+            sense.palm_n = 1.0
+            self.view.goal = None
+            self.duration, goal = 1.0, sense.grasp_pos_m.copy()
+            goal[2] = 0.0
+        ''')
+    assert [w.split(":")[0] for w in _foreign_writes(bad)] == ["3", "4", "5", "6"]

@@ -51,7 +51,7 @@ def test_update_rate_must_divide_the_physics_rate():
 
 def test_the_human_updates_at_its_rate_and_holds_its_command(monkeypatch):
     trial = Trial(resolve_job(_spec("mug", "force_thr", 0, max_s=1.0)))
-    every = trial.agent.c.update_period_steps
+    every = trial.agent.constants.update_period_steps
     assert every == 5  # scenarios/behaviours.toml: 200 Hz
     calls: list[float] = []
     original = HumanAgent.step

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from handover_sim.human.aim import INTO_FACE
 from handover_sim.human.phase import Phase
-from handover_sim.human.primitives.base import Primitive, pull_or_hold
+from handover_sim.human.primitives.base import Command, Primitive, Then, press, pull_or_hold
 from handover_sim.human.range import Range
 
 
@@ -50,70 +50,72 @@ class FirmGrasp(Primitive):
     draw_rank = 1
     opens_pads = transports = faces_front = preshapes = True
 
-    def on_palm_face(self, t, sense) -> None:
+    def on_palm_face(self, t, sense) -> Command:
         """Light touch, then grasp where touched."""
-        a = self.agent
-        a.goal = a.adjusted_grasp(sense)
-        a.press(t, sense, INTO_FACE, a.c.palm_touch_force_n, Phase.REACT)
+        v = self.view
+        return press(v, sense, INTO_FACE, v.constants.palm_touch_force_n, Phase.REACT, goal=v.adjusted_grasp(sense))
 
-    def on_palm_up_touch(self, t, sense, from_above) -> bool:
+    def on_palm_up_touch(self, t, sense, from_above) -> Command | None:
         # Leaving a touch from below to grasp: the object the robot lowers onto the
         # upturned palm is where the person just felt it, so the hand goes on around.
-        return self.agent.phase == Phase.TRANSPORT
+        return Command() if self.view.phase == Phase.TRANSPORT else None
 
     def next(self) -> str:
-        return pull_or_hold(self.agent)
+        return pull_or_hold(self.view)
 
-    def step(self, t, dt, sense) -> None:
+    def step(self, t, dt, sense) -> Command | None:
         """transport/approach (pads pre-shaped) → touch → react (light palm touch for the
         reaction time) → [centre: slide into the band if the touch was far outside it] →
         close (pads at grip speed, centring) → squeeze (grip ramps to the load-coupled
         force; the arm co-contracts to its hold damping) → dwell → hold / upward pull."""
-        a = self.agent
-        c = a.c
+        v = self.view
+        c = v.constants
         thr = c.contact_threshold_n
-        if a.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
-            a.approach(t, dt, sense)
-            return
-        if a.phase == Phase.REACT:
+        phase = v.phase
+        if phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
+            return self.approach(t, dt, sense)
+        if phase == Phase.REACT:
             # The object is in the hand: after the reaction time the fingers close, the
             # hand centring sideways on the object while they do; a grasp height farther
             # than ``close_in_place_m`` from the touch is reached first by sliding.
-            if t - a.t_phase >= a.draw.reaction_s:
-                if abs(float(a.goal[2] - a.press_base[2])) <= c.close_in_place_m:
-                    a.begin_close(t)
-                else:
-                    a.enter(Phase.CENTRE, t)
-            a.regulate_press(sense.palm_n, dt)
-            return
-        if a.phase == Phase.CENTRE:
+            state, target = v.regulated(v.press_state, sense.palm_n, dt)
+            if t - v.t_phase >= v.draw.reaction_s:
+                if abs(float(v.motion.goal[2] - v.press_state.base[2])) <= c.close_in_place_m:
+                    return self._close(state, target)
+                return Command(press=state, target=target, phase=Phase.CENTRE)
+            return Command(press=state, target=target)
+        if phase == Phase.CENTRE:
             # Still for a moment, then slide lightly over the face to the grasp point
             # chosen at the touch (the person does not chase a yielding object), then close.
-            if t - a.t_phase >= c.touch_pause_s and a.slide_to_goal(dt):
-                a.begin_close(t)
-            a.regulate_press(sense.palm_n, dt)
-            return
-        if a.phase == Phase.CLOSE:
-            a.slide_to_goal(dt)
-            a.regulate_press(sense.palm_n, dt)
+            state, there = v.press_state, False
+            if t - v.t_phase >= c.touch_pause_s:
+                state, there = v.slid_to_goal(state, dt)
+            state, target = v.regulated(state, sense.palm_n, dt)
+            return self._close(state, target) if there else Command(press=state, target=target)
+        if phase == Phase.CLOSE:
+            state, _ = v.slid_to_goal(v.press_state, dt)
+            state, target = v.regulated(state, sense.palm_n, dt)
             if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
                 # The pads closed on something that is not the object (the robot's
                 # fingers above the receiver's part): open and grasp a step lower.
-                a.pads[:] = -c.open_force_n
-                a.wide_open = True
-                a.goal = a.press_base.copy()
-                a.goal[2] = max(a.goal[2] - 0.5 * c.grope_step_m, a.aim_pos[2] + a.band()[0])
-                a.enter(Phase.CENTRE, t)
-            elif sense.thumb_n > thr and sense.finger_n > thr:
+                goal = state.base.copy()
+                goal[2] = max(goal[2] - 0.5 * c.grope_step_m, v.aim.pos[2] + v.band()[0])
+                return Command(press=state, target=target, pads=-c.open_force_n, wide_open=True, goal=goal,
+                               phase=Phase.CENTRE)
+            if sense.thumb_n > thr and sense.finger_n > thr:
                 # Gripped: stop pressing, hold the hand where it is.
-                a.gripping = True
-                a.grip_n = a.close_n
-                a.target = sense.grasp_pos_m.copy()
-                a.enter(Phase.SQUEEZE, t)
-            elif t - a.t_phase > c.close_timeout_s:
-                a.regrope(t)
-        elif a.phase == Phase.SQUEEZE:
-            if t - a.t_phase >= a.draw.squeeze_time_s:
-                a.enter(Phase.DWELL, t)
-        elif a.phase == Phase.DWELL and t - a.t_phase >= a.draw.grasp_dwell_s:
-            a.next_primitive(t)
+                return Command(press=state, target=sense.grasp_pos_m.copy(), gripped=True, phase=Phase.SQUEEZE)
+            if t - v.t_phase > c.close_timeout_s:
+                return Command(press=state, target=target, then=Then.REGROPE)
+            return Command(press=state, target=target)
+        if phase == Phase.SQUEEZE:
+            if t - v.t_phase >= v.draw.squeeze_time_s:
+                return Command(phase=Phase.DWELL)
+        elif phase == Phase.DWELL and t - v.t_phase >= v.draw.grasp_dwell_s:
+            return Command(then=Then.NEXT)
+        return None
+
+    def _close(self, state, target) -> Command:
+        """The fingers start to close (all pads at the grip speed)."""
+        closing = self.view.closing_force_n()
+        return Command(press=state, target=target, closing_force_n=closing, pads=closing, phase=Phase.CLOSE)

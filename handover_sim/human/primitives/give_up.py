@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from handover_sim.human.phase import Phase
-from handover_sim.human.primitives.base import Primitive
+from handover_sim.human.primitives.base import Command, Primitive
 from handover_sim.human.range import Range
 
 
@@ -24,8 +24,8 @@ class GiveUp(Primitive):
     trial_values = (("patience_s", "patience_s"),)
     draw_rank = 3
 
-    def start(self, t) -> None:
-        self.agent.enter(Phase.STILL, t)
+    def start(self, t) -> Command:
+        return Command(phase=Phase.STILL)
 
     def step(self, t, dt, sense) -> None:
-        return
+        return None

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 from handover_sim.human.phase import Phase
-from handover_sim.human.primitives.base import Primitive, pull_or_hold
+from handover_sim.human.primitives.base import Command, Primitive, Then, pull_or_hold
 from handover_sim.human.range import Range
 
 
@@ -22,14 +22,13 @@ class Hold(Primitive):
     name = "hold"
     Params = HoldParams
 
-    def start(self, t) -> None:
-        a = self.agent
-        self.duration = math.inf if a.override == "firm_grasp" else self.params.dwell_s.draw(a.rng)
-        a.enter(Phase.STILL, t)
+    def start(self, t) -> Command:
+        v = self.view
+        self.duration = math.inf if v.override == "firm_grasp" else self.params.dwell_s.draw(v.rng)
+        return Command(phase=Phase.STILL)
 
     def next(self) -> str:
-        return pull_or_hold(self.agent)
+        return pull_or_hold(self.view)
 
-    def step(self, t, dt, sense) -> None:
-        if t - self.agent.t_phase >= self.duration:
-            self.agent.next_primitive(t)
+    def step(self, t, dt, sense) -> Command | None:
+        return Command(then=Then.NEXT) if t - self.view.t_phase >= self.duration else None

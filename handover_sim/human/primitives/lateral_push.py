@@ -10,7 +10,7 @@ import numpy as np
 
 from handover_sim.human.aim import INTO_FACE
 from handover_sim.human.phase import Phase
-from handover_sim.human.primitives.base import Primitive
+from handover_sim.human.primitives.base import Command, Primitive, press
 from handover_sim.human.range import Range
 
 
@@ -31,29 +31,26 @@ class LateralPush(Primitive):
     override_plan = ("lateral_push",)
     opens_pads = transports = faces_front = True
 
-    def __init__(self, agent) -> None:
-        super().__init__(agent)
+    def __init__(self, view) -> None:
+        super().__init__(view)
         #: The push force of this occurrence (N).
         self.push_n = 0.0
 
     def start(self, t) -> None:
-        a = self.agent
-        self.duration = math.inf if a.override else self.params.duration_s.draw(a.rng)
-        self.push_n = self.params.force_n.draw(a.rng)
+        v = self.view
+        self.duration = math.inf if v.override else self.params.duration_s.draw(v.rng)
+        self.push_n = self.params.force_n.draw(v.rng)
 
-    def on_palm_face(self, t, sense) -> None:
-        self.agent.press(t, sense, INTO_FACE, self.push_n, Phase.PRESS)
+    def on_palm_face(self, t, sense) -> Command:
+        return press(self.view, sense, INTO_FACE, self.push_n, Phase.PRESS)
 
-    def step(self, t, dt, sense) -> None:
-        a = self.agent
-        if a.phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
-            a.approach(t, dt, sense)
-            return
-        if a.phase == Phase.PRESS:
-            a.regulate_press(sense.palm_n, dt)
-            if t - a.t_phase >= self.duration:
-                a.goal = a.target + np.array([a.c.pregrasp_clearance_m, 0.0, 0.0])
-                a.enter(Phase.RETREAT, t)
-        elif a.phase == Phase.RETREAT:
-            if a.move(a.goal, a.rpy, a.draw.reach_speed_m_per_s, dt):
-                a.next_primitive(t)
+    def step(self, t, dt, sense) -> Command | None:
+        v = self.view
+        phase = v.phase
+        if phase in (Phase.TRANSPORT, Phase.APPROACH, Phase.PAUSED):
+            return self.approach(t, dt, sense)
+        if phase == Phase.PRESS:
+            return self.keep_pressing(t, dt, sense.palm_n, np.array([v.constants.pregrasp_clearance_m, 0.0, 0.0]))
+        if phase == Phase.RETREAT:
+            return self.retreat(dt)
+        return None

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from handover_sim.human.primitives.base import Primitive
+from handover_sim.human.primitives.base import Command, Primitive, Then
 from handover_sim.human.range import Range
 
 
@@ -31,6 +31,6 @@ class Reach(Primitive):
     draw_rank = 0
     transports = True
 
-    def step(self, t, dt, sense) -> None:
-        if self.agent.transport(dt):
-            self.agent.next_primitive(t)
+    def step(self, t, dt, sense) -> Command:
+        target, rpy, waypoints, done = self.view.along_path(dt)
+        return Command(target=target, rpy=rpy, waypoints=waypoints, then=Then.NEXT if done else None)

@@ -10,7 +10,7 @@ import numpy as np
 
 from handover_sim.human.aim import UP
 from handover_sim.human.phase import Phase
-from handover_sim.human.primitives.base import Primitive
+from handover_sim.human.primitives.base import Command, Primitive, Then, press
 from handover_sim.human.range import Range
 
 
@@ -39,47 +39,44 @@ class TouchFromBelow(Primitive):
     draw_rank = 4
     opens_pads = transports = True
 
-    def __init__(self, agent) -> None:
-        super().__init__(agent)
+    def __init__(self, view) -> None:
+        super().__init__(view)
         #: The upward preload of this occurrence (N).
         self.preload_n = 0.0
 
     @classmethod
-    def prepose(cls, agent):
-        return agent.below_prepose(), agent.palm_up()
+    def prepose(cls, view):
+        return view.below_prepose(), view.palm_up()
 
     def start(self, t) -> None:
-        a = self.agent
-        self.duration = math.inf if a.override else self.params.duration_s.draw(a.rng)
-        self.preload_n = self.params.preload_n.draw(a.rng)
+        v = self.view
+        self.duration = math.inf if v.override else self.params.duration_s.draw(v.rng)
+        self.preload_n = self.params.preload_n.draw(v.rng)
 
-    def on_palm_up_touch(self, t, sense, from_above) -> bool:
-        if from_above:
-            self.agent.press(t, sense, UP, self.preload_n, Phase.PRESS)
-        return from_above
+    def on_palm_up_touch(self, t, sense, from_above) -> Command | None:
+        return press(self.view, sense, UP, self.preload_n, Phase.PRESS) if from_above else None
 
-    def step(self, t, dt, sense) -> None:
-        a = self.agent
-        c = a.c
-        if a.paused(t):
-            return
-        if a.phase == Phase.TRANSPORT:
-            if a.transport(dt):
-                b = a.below_prepose()
-                a.goal = b + np.array([0.0, 0.0, c.below_clearance_m + c.search_depth_m])
-                a.enter(Phase.RISE, t)
-            return
-        if a.phase == Phase.RISE:
+    def _under(self) -> np.ndarray:
+        """The top of the rise: the search depth above the palm's expected contact."""
+        c = self.view.constants
+        return self.view.below_prepose() + np.array([0.0, 0.0, c.below_clearance_m + c.search_depth_m])
+
+    def step(self, t, dt, sense) -> Command | None:
+        v = self.view
+        c = v.constants
+        phase = v.phase
+        if phase == Phase.PAUSED:
+            return self.resume(t)
+        if phase == Phase.TRANSPORT:
+            return self.transport(dt, self._under, Phase.RISE)
+        if phase == Phase.RISE:
             if sense.palm_n > c.contact_threshold_n:
-                a.aim_pos, a.aim_xmat = sense.object_pos_m.copy(), sense.object_xmat.copy()
-                a.press(t, sense, UP, self.preload_n, Phase.PRESS)
-            elif a.move(a.goal, a.palm_up(), a.draw.approach_speed_m_per_s, dt):
-                a.regrope(t)
-        elif a.phase == Phase.PRESS:
-            a.regulate_press(sense.palm_n, dt)
-            if t - a.t_phase >= self.duration:
-                a.goal = a.target - np.array([0.0, 0.0, 0.05])
-                a.enter(Phase.RETREAT, t)
-        elif a.phase == Phase.RETREAT:
-            if a.move(a.goal, a.rpy, a.draw.reach_speed_m_per_s, dt):
-                a.next_primitive(t)
+                return press(v, sense, UP, self.preload_n, Phase.PRESS,
+                             aim=(sense.object_pos_m.copy(), sense.object_xmat.copy()))
+            target, rpy, there = v.moved(v.motion.goal, v.palm_up(), v.draw.approach_speed_m_per_s, dt)
+            return Command(target=target, rpy=rpy, then=Then.REGROPE if there else None)
+        if phase == Phase.PRESS:
+            return self.keep_pressing(t, dt, sense.palm_n, -np.array([0.0, 0.0, 0.05]))
+        if phase == Phase.RETREAT:
+            return self.retreat(dt)
+        return None
