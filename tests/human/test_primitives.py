@@ -142,3 +142,23 @@ def test_no_primitive_writes_another_objects_attributes():
             goal[2] = 0.0
         ''')
     assert [w.split(":")[0] for w in _foreign_writes(bad)] == ["3", "4", "5", "6"]
+
+
+def test_the_agent_is_the_view_its_primitives_read(person, library):
+    """Every member of `AgentView` (what a primitive may read) exists on `HumanAgent`,
+    and the agent's state records refuse a typo'd attribute (slots)."""
+    from handover_sim.human.agent import HumanAgent
+    from handover_sim.human.plan import ObjectFacts
+    from handover_sim.human.primitives.base import AgentView
+
+    facts = ObjectFacts(name="box", mass_kg=0.3, friction=0.8, region_centre_m=(0.0, 0.0, 0.05),
+                        region_half_m=(0.03, 0.03, 0.05), human_z_m=(0.0, 0.1))
+    agent = HumanAgent(person, library, facts, np.random.default_rng(0))
+    agent.reset(t_s=0.0, hand_pos_m=np.array([0.9, 0.0, 0.85]), object_pos_m=np.array([0.6, 0.0, 0.8]))
+    members = [n for n in vars(AgentView) if not n.startswith("_")]
+    assert len(members) > 20
+    assert [n for n in members if not hasattr(agent, n)] == []
+    with pytest.raises(AttributeError):
+        agent.hand.taget = np.zeros(3)
+    with pytest.raises(AttributeError):
+        agent.press_state.force_n = 1.0  # a Press is replaced whole, never edited
