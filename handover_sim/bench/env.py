@@ -26,7 +26,8 @@ METHOD = "active_sensing"
 REPEATS = 4
 
 
-def _plain(job) -> tuple[float, object]:
+def _trial_alone(job) -> tuple[float, object]:
+    """(CPU s, result) of the job run as a plain `Trial`, without the environment."""
     from handover_sim.trial.loop import Trial
 
     start = _clock()
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     env = ReleaseEnv(experiment=EXPERIMENT, motion="probe")
     jobs = {spec.trial_id: env.source.planned(spec.trial_id) for spec in specs}
     # Warm-up, not counted: imports and the numba kernels' cache load once per process.
-    _plain(jobs[specs[0].trial_id])
+    _trial_alone(jobs[specs[0].trial_id])
     _through_env(env, specs[0].trial_id)
     print(f"{METHOD} trials of {EXPERIMENT} ({PARTICIPANT}) as the protocol runs them vs through the environment "
           f"(probe motion, {env.decision_rate_hz:g} Hz decisions, the agent answering the method's verdict); CPU s")
@@ -63,9 +64,9 @@ def run(args: argparse.Namespace) -> int:
             # Alternate which side runs first, so a drift of the machine's load hits both.
             if rep % 2:
                 env_s, decisions, through = _through_env(env, spec.trial_id)
-                plain_s, plain = _plain(jobs[spec.trial_id])
+                plain_s, plain = _trial_alone(jobs[spec.trial_id])
             else:
-                plain_s, plain = _plain(jobs[spec.trial_id])
+                plain_s, plain = _trial_alone(jobs[spec.trial_id])
                 env_s, decisions, through = _through_env(env, spec.trial_id)
             if (through.outcome, through.end_time_s) != (plain.outcome, plain.end_time_s):
                 print(f"{spec.trial_id}: the environment's trial differs ({through.outcome} at "

@@ -32,14 +32,15 @@ def vision_target(obs: Observation, current: np.ndarray) -> np.ndarray:
 class ContactHold:
     """The baselines' reference: r_d = p without contact; on contact r_d = q.
 
-    ``hold="latch"`` keeps the q of the first contact step for the whole contact episode
+    ``hold_mode="latch"`` keeps the q of the first contact step for the whole contact episode
     (the robot holds its pose against the human, as a giver does); ``"follow"`` re-reads
     q at every decision step, so the reference yields to the human's push.
     """
 
-    def __init__(self, contact_threshold_n: float, hold: HoldMode) -> None:
+    def __init__(self, contact_threshold_n: float, hold_mode: HoldMode) -> None:
         self.contact_threshold_n = contact_threshold_n
-        self.hold = hold
+        #: How the reference holds on contact ("latch" or "follow").
+        self.hold_mode = hold_mode
         self.target = np.zeros(3)
         self.in_contact = False
 
@@ -51,7 +52,7 @@ class ContactHold:
         contact = contact_detected(obs.force_n, self.contact_threshold_n)
         if not contact:
             self.target = vision_target(obs, self.target)
-        elif self.hold == "follow" or not self.in_contact:
+        elif self.hold_mode == "follow" or not self.in_contact:
             self.target = np.array(obs.position_m, dtype=float)
         self.in_contact = contact
         return self.target

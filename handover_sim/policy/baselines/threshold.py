@@ -76,7 +76,7 @@ class ThresholdPolicy(SeparablePolicy):
     def __init__(self, config: Any | None = None) -> None:
         super().__init__(config)
         cfg = self.config
-        self._hold = ContactHold(cfg.contact_threshold_n, cfg.contact_hold)
+        self._reach_hold = ContactHold(cfg.contact_threshold_n, cfg.contact_hold)
         self._decide = RateClock(cfg.decision_rate_hz)
         self._check = RateClock(cfg.release_check_rate_hz)
         self._load_n = 0.0
@@ -93,7 +93,7 @@ class ThresholdPolicy(SeparablePolicy):
 
     def reset(self, load_n: float, obs: Observation) -> None:
         self._load_n = float(load_n)
-        self._hold.reset(obs)
+        self._reach_hold.reset(obs)
         self._decide.reset()
         self._check.reset()
         self._released = False
@@ -113,11 +113,11 @@ class ThresholdPolicy(SeparablePolicy):
 
     def move(self, obs: Observation) -> Action:
         if self._decide.due(obs.time_s):
-            self._hold.update(obs)
-        return Action(reference_m=self._hold.target.copy(), release=False)
+            self._reach_hold.update(obs)
+        return Action(reference_m=self._reach_hold.target.copy(), release=False)
 
     def hold_target(self) -> np.ndarray:
-        return self._hold.target
+        return self._reach_hold.target
 
     def rates_hz(self) -> tuple[float, ...]:
         # Between its clocks' ticks `step` returns the held target and changes nothing.
@@ -128,6 +128,6 @@ class ThresholdPolicy(SeparablePolicy):
         """The threshold ``fires`` compares the signal with (N), for diagnostics."""
 
     def diagnostics(self) -> ThresholdDiagnostics:
-        return ThresholdDiagnostics(time_s=self._time_s, in_contact=self._hold.in_contact, released=self._released,
-                                    reference_target_m=np.array(self._hold.target),
+        return ThresholdDiagnostics(time_s=self._time_s, in_contact=self._reach_hold.in_contact, released=self._released,
+                                    reference_target_m=np.array(self._reach_hold.target),
                                     release_signal_n=self._signal, release_threshold_n=self.threshold_n())
