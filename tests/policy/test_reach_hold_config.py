@@ -49,13 +49,19 @@ def test_default_configs_have_their_pre_fold_content(cls):
 
 
 def test_paper_jobs_policy_fingerprints_are_unchanged():
+    """force_thr, weight_thr, oracle: the whole policy fingerprint as on 492d505; the
+    other methods (a trained model, configs their own work may extend): the type and
+    the reach-and-hold fields' content."""
     seen: dict[str, object] = {}
     for job in plan_jobs(load_experiment("paper")):
         seen.setdefault(job.spec.method, job)
-    assert set(seen) == set(STORED["paper"])
-    for method, job in seen.items():
+    assert set(_FILE_ONLY) <= set(seen) and set(STORED["paper"]) <= set(seen)
+    for method, stored in STORED["paper"].items():
+        job = seen[method]
         content = canonical(job.policy_config)
-        content.pop("model", None)
-        assert content == STORED["paper"][method]["config"], method
         if method in _FILE_ONLY:
-            assert job_fingerprints(job)[1]["policy"] == STORED["paper"][method]["policy_fingerprint"], method
+            assert content == stored["config"], method
+            assert job_fingerprints(job)[1]["policy"] == stored["policy_fingerprint"], method
+        else:
+            keys = {"__type__"} | (SHARED & set(stored["config"]))
+            assert {k: content.get(k) for k in keys} == {k: stored["config"][k] for k in keys}, method
