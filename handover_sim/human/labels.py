@@ -1,6 +1,7 @@
 """Ground truth of a handover from MuJoCo contact forces (docs/human.md §5, "Ground truth").
 
-Firm grasp (what the paper's video raters judged), evaluated at the release instant:
+Firm grasp (what the paper's video raters judged: the person can both support the
+object's weight and apply opposing forces), evaluated at the release instant:
 
     T, F   the contacts of the thumb pad (T) and of the two finger pads (F) with the
            object; n_c the unit normal from the hand into the object, N_c ≥ 0 its
@@ -12,14 +13,30 @@ Firm grasp (what the paper's video raters judged), evaluated at the release inst
     µ   = min µ_c over T ∪ F
     W   = m g                                   the object's weight (subtree mass)
 
-    firm ⇔ S > 0  ∧  θ ≤ 60°  ∧  2 µ S ≥ W
+    squeeze ⇔ S > 0  ∧  θ ≤ 60°  ∧  2 µ S ≥ W
+
+and, for a hand that cradles the object from below-sides (the pushes press up and in):
+
+    z   the world's up (gravity is −z);  h_T, h_F  the horizontal parts of P_T, P_F
+    S_h, θ_h                                    S and θ of h_T, h_F (the opposition)
+    e_T, e_F = elevation of P_T, P_F above the horizontal
+    U   = (P_T + P_F) · z                       the pads' normal support from below (N)
+
+    cradle ⇔ S_h > 0  ∧  θ_h ≤ 60°  ∧  |e_T|, |e_F| ≤ 60°  ∧  2 µ S_h + U ≥ W
+
+    firm ⇔ squeeze ∨ cradle
 
 ``FirmGraspLabeler`` evaluates it on P_T, P_F averaged over the last 20 ms before the
 release (the trial's label); ``is_firm_grasp_ground_truth`` on one instant.
 
-i.e. the two sides press from opposing sides (within 60°) and the friction of the
-balanced part of the squeeze on both sides can carry the weight. The palm alone (a
-touch from below, a lateral push) is never firm, whatever it carries at that instant.
+i.e. the two sides press from opposing sides (within 60°) and what they exert can
+carry the weight: the friction of the balanced part of the squeeze (the paper's pinch),
+or, when the pads press up and in, that friction on the horizontal squeeze plus the
+pads' upward push (a cradle, as a person takes a ball or a bun: the raters saw a hand
+that supports the weight and presses from both sides). The palm alone, a touch from
+below (pads under the object, pushing more than 60° from the horizontal: no side
+presses) and a lateral push (one side) are never firm, whatever they carry at that
+instant.
 
 Dropped (after release): within the settle window (the experiment's
 ``settle_after_release_s``, which the trial passes in) the object moves more than
@@ -39,8 +56,20 @@ from handover_sim.human.hand import HumanHand
 from handover_sim.human import kernels
 from handover_sim.physics import GRAVITY_M_PER_S2
 
-#: Largest angle between the thumb's push and the reversed fingers' push (deg).
+#: Largest angle between the thumb's push and the reversed fingers' push (deg); for a
+#: cradle, between their horizontal parts.
 MAX_OPPOSITION_ANGLE_DEG = 60.0
+#: Steepest push of a pad above (or below) the horizontal that still presses from the
+#: side in a cradle (deg). Not in the paper: a pad pushing steeper than this has less
+#: than half its push (cos 60° = ½) pressing inward; it is under the object (a touch from
+#: below, a flat hand), not beside it, and a hand of such pads applies no opposing force
+#: worth the name. 60° is the opposition bound's own value: a symmetric pinch within it
+#: tilts each push up to 30°, an asymmetric one (one side level) the other up to 60°.
+#: Read on the shape families (experiments/shapes.toml, receiver check): a cradling
+#: finger side pushes at 46–59°, the thumb side at 6–36°.
+MAX_SUPPORT_ELEVATION_DEG = 60.0
+#: The world's up (the scenes' gravity is −z, `handover_sim.physics`).
+UP = np.array([0.0, 0.0, 1.0])
 #: Relative motion of the object in the hand that counts as a drop (m).
 DROP_DISTANCE_M = 0.05
 #: The part of `HumanHand.touch` the firm-grasp label keeps: P_T, P_F, µ, counts.
@@ -49,7 +78,11 @@ _ROW = slice(kernels.TOUCH_PUSH_THUMB.start, kernels.TOUCH_COUNTS.stop)
 
 @dataclass(frozen=True, kw_only=True)
 class FirmGraspDetails:
-    """The numbers behind a firm-grasp label (world frame, N)."""
+    """The numbers behind a firm-grasp label (world frame, N).
+
+    ``squeeze_n``, ``opposition_angle_deg`` and ``capacity_n`` (= 2µS) are the squeeze
+    rule's; the ``horizontal_*``, ``support_n``, ``elevation_*`` and
+    ``cradle_capacity_n`` (= 2µS_h + U) the cradle's; ``firm_by`` which held."""
 
     firm: bool
     thumb_push_n: np.ndarray
@@ -63,6 +96,14 @@ class FirmGraspDetails:
     n_thumb_contacts: int
     n_finger_contacts: int
     n_palm_contacts: int
+    horizontal_squeeze_n: float = 0.0
+    horizontal_angle_deg: float = 180.0
+    support_n: float = 0.0
+    elevation_thumb_deg: float = float("nan")
+    elevation_finger_deg: float = float("nan")
+    cradle_capacity_n: float = 0.0
+    #: "squeeze", "cradle" or "" (not firm); "squeeze" when both hold.
+    firm_by: str = ""
 
 
 def _object_id(model: mujoco.MjModel, obj: int | str) -> int:
@@ -77,20 +118,44 @@ def _pushes(hand: HumanHand, geoms: set[int]):
             float(touch[kernels.TOUCH_MU]), counts)
 
 
-def _decide(p_t: np.ndarray, p_f: np.ndarray, mu: float, weight: float, counts) -> FirmGraspDetails:
+def _opposition(p_t: np.ndarray, p_f: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Axis a, balanced squeeze S and angle θ (deg) of two pushes (module docstring)."""
     diff = p_t - p_f
     norm = float(np.linalg.norm(diff))
     axis = diff / norm if norm > 0 else np.zeros(3)
     nt, nf = float(np.linalg.norm(p_t)), float(np.linalg.norm(p_f))
-    squeeze = max(0.0, min(float(p_t @ axis), float(-p_f @ axis))) if nt > 0 and nf > 0 else 0.0
-    angle = math.degrees(math.acos(float(np.clip(p_t @ (-p_f) / (nt * nf), -1.0, 1.0)))) if nt > 0 and nf > 0 else 180.0
+    if not (nt > 0 and nf > 0):
+        return axis, 0.0, 180.0
+    squeeze = max(0.0, min(float(p_t @ axis), float(-p_f @ axis)))
+    angle = math.degrees(math.acos(float(np.clip(p_t @ (-p_f) / (nt * nf), -1.0, 1.0))))
+    return axis, squeeze, angle
+
+
+def _elevation_deg(p: np.ndarray) -> float:
+    n = float(np.linalg.norm(p))
+    return math.degrees(math.asin(float(np.clip(p @ UP / n, -1.0, 1.0)))) if n > 0 else float("nan")
+
+
+def _decide(p_t: np.ndarray, p_f: np.ndarray, mu: float, weight: float, counts) -> FirmGraspDetails:
+    axis, squeeze, angle = _opposition(p_t, p_f)
     mu = 0.0 if not math.isfinite(mu) else mu
     capacity = 2.0 * mu * squeeze
-    firm = squeeze > 0.0 and angle <= MAX_OPPOSITION_ANGLE_DEG and capacity >= weight
+    by_squeeze = squeeze > 0.0 and angle <= MAX_OPPOSITION_ANGLE_DEG and capacity >= weight
+    # The cradle: opposition on the horizontal parts, support = the pads' upward push.
+    _, h_squeeze, h_angle = _opposition(p_t - (p_t @ UP) * UP, p_f - (p_f @ UP) * UP)
+    support = float((p_t + p_f) @ UP)
+    e_t, e_f = _elevation_deg(p_t), _elevation_deg(p_f)
+    cradle_capacity = 2.0 * mu * h_squeeze + support
+    by_cradle = (h_squeeze > 0.0 and h_angle <= MAX_OPPOSITION_ANGLE_DEG
+                 and abs(e_t) <= MAX_SUPPORT_ELEVATION_DEG and abs(e_f) <= MAX_SUPPORT_ELEVATION_DEG
+                 and cradle_capacity >= weight)
     return FirmGraspDetails(
-        firm=firm, thumb_push_n=p_t, finger_push_n=p_f, axis=axis, squeeze_n=squeeze,
+        firm=by_squeeze or by_cradle, thumb_push_n=p_t, finger_push_n=p_f, axis=axis, squeeze_n=squeeze,
         opposition_angle_deg=angle, friction=mu, capacity_n=capacity, weight_n=weight,
         n_thumb_contacts=counts[0], n_finger_contacts=counts[1], n_palm_contacts=counts[2],
+        horizontal_squeeze_n=h_squeeze, horizontal_angle_deg=h_angle, support_n=support,
+        elevation_thumb_deg=e_t, elevation_finger_deg=e_f, cradle_capacity_n=cradle_capacity,
+        firm_by="squeeze" if by_squeeze else ("cradle" if by_cradle else ""),
     )
 
 

@@ -37,6 +37,49 @@ def test_one_side_or_non_opposed_pushes_are_not_firm():
     assert _decide(5.0 * Y, -5.0 * tilted, 1.0, 0.1, (2, 2, 0)).firm  # 50° ≤ 60°
 
 
+
+def _push(n, elevation_deg, toward_y):
+    """A push of n N pressing along ±y (toward_y = ±1), tilted up by elevation_deg."""
+    e = np.radians(elevation_deg)
+    return n * np.array([0.0, toward_y * np.cos(e), np.sin(e)])
+
+
+def test_cradle_from_below_sides_carries_the_weight_with_its_upward_push():
+    # The bun of experiments/shapes.toml, receiver R03 (receiver check): thumb level-ish,
+    # fingers up and in; 74° apart, so the squeeze rule alone says no.
+    p_t, p_f = np.array([0.168, 2.864, 0.845]), np.array([-0.011, -2.335, 3.471])
+    d = _decide(p_t, p_f, 0.5, 0.962, (1, 2, 0))
+    assert d.opposition_angle_deg > 60.0  # not a pinch
+    assert d.firm and d.firm_by == "cradle"
+    assert d.support_n == pytest.approx(0.845 + 3.471)
+    assert d.horizontal_angle_deg < 5.0 and d.horizontal_squeeze_n == pytest.approx(2.335, abs=0.01)
+    # What it carries is friction on the horizontal squeeze plus the upward push:
+    assert d.cradle_capacity_n == pytest.approx(2 * 0.5 * d.horizontal_squeeze_n + d.support_n)
+    assert not _decide(p_t, p_f, 0.5, d.cradle_capacity_n + 0.01, (1, 2, 0)).firm  # heavier: no
+    # Symmetric: both sides 50° up and in, 100° apart; 2 µ S_h + U = 2·0.5·1.29 + 3.06 = 4.35 N.
+    q_t, q_f = _push(2.0, 50, +1), _push(2.0, 50, -1)
+    assert _decide(q_t, q_f, 0.5, 4.3, (1, 2, 0)).firm and not _decide(q_t, q_f, 0.5, 4.4, (1, 2, 0)).firm
+
+
+def test_touch_from_below_palm_alone_and_lateral_push_stay_not_firm():
+    # A touch from below: both pads under the object (70° up), pushing 10× the weight.
+    d = _decide(_push(5.0, 70, +1), _push(5.0, 70, -1), 1.0, 1.0, (1, 2, 0))
+    assert d.support_n > 9.0 and not d.firm and d.firm_by == ""
+    # One pad side at 62° beside a level thumb: no side presses from the side.
+    assert not _decide(_push(3.0, 0, +1), _push(3.0, 62, -1), 0.5, 0.5, (1, 2, 0)).firm
+    assert _decide(_push(3.0, 0, +1), _push(3.0, 58, -1), 0.5, 0.5, (1, 2, 0)).firm  # 58°: a cradle
+    # Pads pressing upward but not against each other (horizontal parts 90° apart).
+    x = np.array([1.0, 0.0, 0.0])
+    assert not _decide(_push(3.0, 30, +1), 3.0 * (-0.866 * x + 0.5 * np.array([0, 0, 1.0])), 1.0, 0.1,
+                       (1, 2, 0)).firm
+    # Lateral push (one side) and palm alone, however light the object.
+    assert not _decide(_push(5.0, 40, +1), np.zeros(3), 1.0, 0.01, (2, 0, 1)).firm
+    assert not _decide(np.zeros(3), np.zeros(3), 1.0, 0.01, (0, 0, 4)).firm
+    # A pinch that pushes the object down (both pads 40° from above) carries less, not more.
+    down = _decide(_push(2.0, -40, +1), _push(2.0, -40, -1), 0.5, 1.0, (1, 2, 0))
+    assert down.support_n < 0 and not down.firm
+
+
 def test_drop_detector_free_fall_and_floor():
     spec = mujoco.MjSpec()
     spec.option.timestep = 0.001
