@@ -14,6 +14,7 @@ constants below, each with its reason.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,12 +30,20 @@ DENSITY_KG_M3 = 900.0
 FRICTION = 0.5
 #: Height of the TCP (fraction of the object's height) for round shapes: above the
 #: equator, as a side grasp that leaves the lower half to the receiver (the issue's fruit).
+#: Raised where the receiver's band below would be too short for the person's hand
+#: (`receiver_room_m`), as long as the pads stay on the object.
 TCP_HEIGHT_FRACTION = 0.7
 #: Half height of the gripper pads' band around the TCP (m): the Franka pads are 17 mm
 #: tall (assets/fr3.xml, `left_pad` half size 0.0085 m).
 PAD_HALF_HEIGHT_M = 0.0085
 #: Gap between the top of the receiver's band and the bottom of the pad band (m).
 BAND_GAP_M = 0.002
+#: Steepest surface (deg from vertical) the gripper's pads may hold when the TCP is
+#: raised to make room for the person's hand: a squeeze on a face inclined by α pushes
+#: the object out of the pads once tan α exceeds the pads' µ (1.0, assets/fr3.xml), so
+#: 45°. The bun raised to 0.8 of its height meets 46.6° there and the hold check fails
+#: (20 mm moving error); the potato's 34–44° holds (0.71 mm).
+MAX_PAD_SLOPE_DEG = 45.0
 #: Seed of the irregular mesh's bumps (fixed: the file is content).
 IRREGULAR_SEED = 27
 
@@ -102,6 +111,26 @@ def _chord_x(body: trimesh.Trimesh, z: float) -> tuple[float, float]:
     return min(xs), max(xs)
 
 
+def receiver_room_m() -> float:
+    """Shortest receiver band (from the object's bottom) the person's hand fits in (m):
+    the hand aims its grasp centre at least ¼ of its pad stack above the band's bottom
+    and keeps the stack's top half inside the band (`handover_sim.human.aim.grasp_band`),
+    so a band shorter than 1.5 half stacks (29 mm for the 39 mm stack) makes the pads
+    close across the gripper's fingers above it (the receiver never takes the object:
+    on the 5 cm bun at 0.7 of its height, pilot X02's index pad met the robot's left
+    finger 98 times in 15 s and no pad touched the bun)."""
+    from handover_sim.human.aim import PAD_HALF_HEIGHT_M as HAND_PAD_HALF_HEIGHT_M
+
+    return 1.5 * HAND_PAD_HALF_HEIGHT_M
+
+
+def _pad_slope_deg(body: trimesh.Trimesh, z: float, dz: float = 0.002) -> float:
+    """Steepest inclination from vertical of the mesh's surface where the pads meet it at
+    height z (both ends of the chord along x, from the chords at z ± dz)."""
+    below, above = _chord_x(body, z - dz), _chord_x(body, z + dz)
+    return max(math.degrees(math.atan(abs(above[i] - below[i]) / (2 * dz))) for i in (0, 1))
+
+
 def _weight_class(mass: float) -> str:
     return "light" if mass < 0.1 else ("medium" if mass < 0.5 else "heavy")
 
@@ -111,8 +140,11 @@ def object_toml(family: Family, body: trimesh.Trimesh) -> str:
     height = float(body.bounds[1][2])
     if family.kind == "cylinder":  # pads on the upper rim band, as high as the pads allow
         tcp_z = max(height / 2, height - PAD_HALF_HEIGHT_M)
-    else:
+    else:  # above the equator; higher if the hand needs the room below and the pads fit above it
+        room = math.ceil((receiver_room_m() + BAND_GAP_M + PAD_HALF_HEIGHT_M) * 1e4) / 1e4  # the file's 0.1 mm
         tcp_z = TCP_HEIGHT_FRACTION * height
+        if tcp_z < room <= height - PAD_HALF_HEIGHT_M and _pad_slope_deg(body, room) <= MAX_PAD_SLOPE_DEG:
+            tcp_z = room
     x_lo, x_hi = _chord_x(body, tcp_z)
     pad_lo = max(0.0, tcp_z - PAD_HALF_HEIGHT_M)
     receiver_hi = pad_lo - BAND_GAP_M

@@ -41,3 +41,24 @@ def test_the_robot_holds_round_flat_and_irregular_families(name):
     result = hold_check(get_object(str(SHAPES / f"{name}.toml")))
     assert result.passed, result
     assert result.moving_position_error_mm < 1.0
+
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=lambda f: f.name)
+def test_a_family_leaves_the_persons_hand_room_below_the_pads_where_the_gripper_can_hold_higher(family):
+    """Where the object allows it (tall enough, the surface at the raised pads no steeper
+    than the pads' friction holds) the receiver's band is at least `receiver_room_m` tall
+    (the hand's grasp band is not empty); else the person's pads close across the
+    gripper's fingers (the 5 cm potato before: a 24.5 mm band, 2 of 4 receivers)."""
+    from handover_sim.objects.families import (BAND_GAP_M, MAX_PAD_SLOPE_DEG, PAD_HALF_HEIGHT_M,
+                                               _pad_slope_deg, receiver_room_m)
+
+    obj = get_object(str(SHAPES / f"{family.name}.toml"))
+    room = receiver_room_m()
+    z_raised = room + BAND_GAP_M + PAD_HALF_HEIGHT_M
+    tall = obj.size_m[2] >= z_raised + PAD_HALF_HEIGHT_M + 1e-4
+    fits = tall and (family.kind == "cylinder" or _pad_slope_deg(family_mesh(family), z_raised) <= MAX_PAD_SLOPE_DEG)
+    assert (obj.human_grasp.z_max_m - obj.human_grasp.z_min_m >= room) == fits, (family.name, obj.human_grasp)
+    # The ones that cannot: too short (a 39 mm stack of pads below a 17 mm pad band), or
+    # the bun (46.6° at the raised pads: the robot would drop it).
+    assert fits == (family.name not in ("sphere_40", "can_72x35", "puck_60x25", "bun_70x50"))
