@@ -36,6 +36,9 @@ TCP_HEIGHT_FRACTION = 0.7
 #: Half height of the gripper pads' band around the TCP (m): the Franka pads are 17 mm
 #: tall (assets/fr3.xml, `left_pad` half size 0.0085 m).
 PAD_HALF_HEIGHT_M = 0.0085
+#: Half height of the person's pad stack (m), `handover_sim.human.aim.PAD_HALF_HEIGHT_M`
+#: (objects sit below human in the layers; tests/objects/test_families.py keeps them equal).
+HAND_PAD_HALF_HEIGHT_M = 0.0195
 #: Gap between the top of the receiver's band and the bottom of the pad band (m).
 BAND_GAP_M = 0.002
 #: Steepest surface (deg from vertical) the gripper's pads may hold when the TCP is
@@ -119,8 +122,6 @@ def receiver_room_m() -> float:
     close across the gripper's fingers above it (the receiver never takes the object:
     on the 5 cm bun at 0.7 of its height, pilot X02's index pad met the robot's left
     finger 98 times in 15 s and no pad touched the bun)."""
-    from handover_sim.human.aim import PAD_HALF_HEIGHT_M as HAND_PAD_HALF_HEIGHT_M
-
     return 1.5 * HAND_PAD_HALF_HEIGHT_M
 
 

@@ -62,3 +62,10 @@ def test_a_family_leaves_the_persons_hand_room_below_the_pads_where_the_gripper_
     # The ones that cannot: too short (a 39 mm stack of pads below a 17 mm pad band), or
     # the bun (46.6° at the raised pads: the robot would drop it).
     assert fits == (family.name not in ("sphere_40", "can_72x35", "puck_60x25", "bun_70x50"))
+
+
+def test_the_hand_stack_the_generator_plans_with_is_the_agents():
+    from handover_sim.human.aim import PAD_HALF_HEIGHT_M
+    from handover_sim.objects.families import HAND_PAD_HALF_HEIGHT_M
+
+    assert HAND_PAD_HALF_HEIGHT_M == PAD_HALF_HEIGHT_M
