@@ -84,7 +84,7 @@ def _why(result) -> str:
     if result.outcome == "sim_error":
         return f"simulation error ({result.reason})"
     if result.outcome == "no_release":
-        return (f"the firm-grasp label never held (an opposed squeeze whose friction carries the weight) before "
+        return (f"the firm-grasp label never held (an opposed squeeze or cradle that carries the weight) before "
                 f"the trial ended at {result.end_time_s:.1f} s")
     if result.outcome == "premature_release":
         return (f"released at {result.release_time_s:.2f} s with the label firm, then "

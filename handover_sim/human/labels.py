@@ -66,7 +66,7 @@ MAX_OPPOSITION_ANGLE_DEG = 60.0
 #: worth the name. 60° is the opposition bound's own value: a symmetric pinch within it
 #: tilts each push up to 30°, an asymmetric one (one side level) the other up to 60°.
 #: Read on the shape families (experiments/shapes.toml, receiver check): a cradling
-#: finger side pushes at 46–59°, the thumb side at 6–36°.
+#: finger side pushes at 44–59°, the thumb side at 6–36°.
 MAX_SUPPORT_ELEVATION_DEG = 60.0
 #: The world's up (the scenes' gravity is −z, `handover_sim.physics`).
 UP = np.array([0.0, 0.0, 1.0])
