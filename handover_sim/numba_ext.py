@@ -1,6 +1,7 @@
 """What the package's compiled code shares: the `kernel` decorator (numba's ``njit`` with
-its on-disk cache, after the content check below) and three intrinsics (`f64_at`,
-`i64_at`, `fma`).
+its on-disk cache, after the content check below), five intrinsics (`f64_at`, `i64_at`,
+`i32_at`, `b1_at`: pointers at an integer address; `fma`) and `sum3`, three products
+summed as numpy's BLAS sums them on this machine (`sum3_modes`, probed).
 
 Why a content check: numba's cache is per file and keyed by that file's own time stamp,
 so a cached kernel does not notice an edit of another file's kernel it calls (the rig's
@@ -16,13 +17,17 @@ from __future__ import annotations
 
 import hashlib
 import os
+from functools import lru_cache
 from pathlib import Path
+
+import numpy as np
 
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["PACKAGE", "drop_stale_caches", "f64_at", "fma", "i64_at", "kernel", "kernel_sources", "kernels_digest"]
+__all__ = ["PACKAGE", "SUM_FUSED", "SUM_NUMPY", "SUM_PLAIN", "b1_at", "drop_stale_caches", "f64_at", "fma", "i32_at",
+           "i64_at", "kernel", "kernel_sources", "kernels_digest", "sum3", "sum3_modes"]
 
 PACKAGE = Path(__file__).resolve().parent
 #: What marks a module as compiled: it imports this one.
@@ -88,6 +93,8 @@ def _pointer_at(kind):
 
 
 f64_at, i64_at = _pointer_at(types.float64), _pointer_at(types.int64)
+#: int32 (MuJoCo's ints) and numpy bool (one byte) at an address.
+i32_at, b1_at = _pointer_at(types.int32), _pointer_at(types.boolean)
 
 
 @intrinsic
@@ -99,3 +106,40 @@ def fma(typingctx, a, b, c):
         fn = builder.module.declare_intrinsic("llvm.fma", [double], ir.FunctionType(double, [double] * 3))
         return builder.call(fn, args)
     return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+#: How numpy's BLAS sums three products (`sum3_modes`): in order from 0, each product
+#: rounded, then added; each product fused into the running sum (one rounding); neither
+#: of the two (what needs those bits stays numpy's).
+SUM_PLAIN, SUM_FUSED, SUM_NUMPY = 0, 1, -1
+
+
+@kernel
+def sum3(a0: float, b0: float, a1: float, b1: float, a2: float, b2: float, mode: int) -> float:
+    """a0·b0 + a1·b1 + a2·b2 summed from 0 as OpenBLAS's small kernels sum it, SUM_PLAIN or
+    SUM_FUSED (`sum3_modes` says which numpy's does here)."""
+    if mode == SUM_FUSED:
+        return fma(a2, b2, fma(a1, b1, fma(a0, b0, 0.0)))
+    return ((0.0 + a0 * b0) + a1 * b1) + a2 * b2
+
+
+@lru_cache(maxsize=None)
+def sum3_modes() -> tuple[int, int]:
+    """How numpy sums three products here, for ``x.dot(y)`` of two 3-vectors (ddot) and
+    for ``m.T @ x`` of a C-ordered 3×3 (dgemv): SUM_PLAIN or SUM_FUSED where `sum3` gives
+    numpy's bits on 2000 random cases of varied magnitude, else SUM_NUMPY. OpenBLAS picks
+    its kernels by CPU (``numpy.show_config``), so this is probed once per process, not
+    assumed: a kernel that uses `sum3` follows the machine, or leaves the sum to numpy."""
+    rng = np.random.default_rng(20240)
+    dot, gemv = {SUM_PLAIN, SUM_FUSED}, {SUM_PLAIN, SUM_FUSED}
+    for _ in range(2000):
+        m = rng.normal(size=(3, 3)) * 10.0 ** rng.uniform(-3, 3, (3, 3))
+        x, y = (rng.normal(size=3) * 10.0 ** rng.uniform(-3, 3, 3) for _ in range(2))
+        got, product = float(x.dot(y)), m.T @ x
+        for mode in tuple(dot):
+            if sum3(x[0], y[0], x[1], y[1], x[2], y[2], mode) != got:
+                dot.discard(mode)
+        for mode in tuple(gemv):
+            if any(sum3(m[0, r], x[0], m[1, r], x[1], m[2, r], x[2], mode) != product[r] for r in range(3)):
+                gemv.discard(mode)
+    return (dot.pop() if len(dot) == 1 else SUM_NUMPY), (gemv.pop() if len(gemv) == 1 else SUM_NUMPY)

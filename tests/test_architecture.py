@@ -16,7 +16,7 @@ MAX_LINES = 420
 #: its own and those of lower layers. Within the bottom layer modules may import each
 #: other (no loop: `test_no_import_loop_even_through_function_level_imports`).
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("errors", "paths", "physics", "config", "numba_ext", "versions"),
+    ("errors", "paths", "physics", "config", "numba_ext", "mjdata", "versions"),
     ("robot",),
     ("sensing",),
     ("rig",),

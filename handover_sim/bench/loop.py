@@ -7,10 +7,13 @@ state is copied (``mj_copyData``) into a scratch ``MjData`` and bare ``mj_step``
 for ``chunk`` steps from that copy, in the same process, interleaved with the loop, so
 machine noise hits both alike and the physics is timed on the trial's own contact states.
 
-The loop's time is what the trial spends between the hook's calls (setup — grasp and load
-measurement — excluded); the hook's own work (the copy and the bare steps) is not counted.
-Both are reported in ms of CPU time per simulated second; their ratio is the loop's
-overhead over physics (target ≤ 1.5, issue 15).
+The loop's time is what the trial spends between the hook's bare-physics chunks (setup —
+grasp and load measurement — excluded), read once per chunk: a CPU-clock read costs about
+as much as a tenth of a step's Python here (~0.8 µs), so reading it twice a step, as this
+bench did until issue 24, counted one read per step as loop time. The hook's own work
+(the copy and the bare steps) is not counted; its per-step call (a step count) is. Both
+are reported in ms of CPU time per simulated second; their ratio is the loop's overhead
+over physics (target ≤ 1.4, issue 24).
 """
 
 from __future__ import annotations
@@ -52,8 +55,9 @@ class LoopCost:
 
 
 class _PhysicsTimer:
-    """A step clock for `Trial.run(tick=…)`: times the loop between its calls and, every
-    `chunk` steps, bare `mj_step` from a copy of the trial's state."""
+    """A step clock for `Trial.run(tick=…)`: counts the loop's steps and, every `chunk`
+    of them, times them (one clock read) and bare `mj_step` from a copy of the trial's
+    state (a trial's last, partial chunk is not counted)."""
 
     def __init__(self, cost: LoopCost, model: mujoco.MjModel, data: mujoco.MjData, chunk: int = CHUNK) -> None:
         self.cost, self.chunk = cost, chunk
@@ -61,21 +65,25 @@ class _PhysicsTimer:
         cost.dt = float(model.opt.timestep)
         self._scratch = mujoco.MjData(model)
         self._left: float | None = None
+        self._steps = 0
 
     def tick(self) -> None:
+        self._steps += 1
+        if self._steps < self.chunk and self._left is not None:
+            return
         now = _clock()
         cost = self.cost
         if self._left is not None:  # the first call only starts the clock
             cost.loop_s += now - self._left
-            cost.loop_steps += 1
-            if cost.loop_steps % self.chunk == 0:
-                model, scratch = self.model, self._scratch
-                mujoco.mj_copyData(scratch, model, self.data)
-                start = _clock()
-                for _ in range(self.chunk):
-                    mujoco.mj_step(model, scratch)
-                cost.bare_s += _clock() - start
-                cost.bare_steps += self.chunk
+            cost.loop_steps += self._steps
+            model, scratch = self.model, self._scratch
+            mujoco.mj_copyData(scratch, model, self.data)
+            start = _clock()
+            for _ in range(self.chunk):
+                mujoco.mj_step(model, scratch)
+            cost.bare_s += _clock() - start
+            cost.bare_steps += self.chunk
+        self._steps = 0
         self._left = _clock()
 
 
@@ -129,5 +137,5 @@ def run(args: argparse.Namespace) -> int:
         bare_sim += cost.bare_steps * cost.dt
     loop, bare = loop_total / loop_sim, bare_total / bare_sim
     print(f"overall ({loop_sim:.1f} simulated s): loop {loop * 1e3:.1f} ms, bare physics {bare * 1e3:.1f} ms "
-          f"per simulated second (target ≤ 1.5): ratio {loop / bare:.2f}")
+          f"per simulated second (target ≤ 1.4): ratio {loop / bare:.2f}")
     return 0

@@ -101,7 +101,7 @@ class HumanHand:
         # Grasp centre at q = 0 (the rest pose): slide ctrl = target − rest.
         probe = mujoco.MjData(model)
         mujoco.mj_kinematics(model, probe)
-        self.rest_pos_m = probe.site_xpos[self._grasp_site].copy()
+        self._rest_pos = probe.site_xpos[self._grasp_site].copy()
         if not np.allclose(probe.xmat[base].reshape(3, 3), np.eye(3), atol=1e-9):
             raise ModelError("the human arm base must be world-aligned (its slides move along world x, y, z)")
         self.stiffness_n_per_m = float(model.actuator_gainprm[self._arm_act[0], 0])
@@ -136,6 +136,21 @@ class HumanHand:
         contiguous = bool(np.all(np.diff(pads) == 1))
         self._pad_view = data.qpos[pads[0]:pads[-1] + 1] if contiguous else None
         self._body_views: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # `apply`'s fixed arrays as a table of addresses (`kernels.hand_ctrl_at`; none of
+        # them is ever rebound: `rest_pos_m` is read-only).
+        fixed = (self._rest_pos, self._ctrl_lo, self._ctrl_hi, self._pad_lo, self._pad_hi, self._arm_act,
+                 self._pad_act, data.ctrl)
+        ids = {self._arm_act.dtype, self._pad_act.dtype}
+        if not all(a.flags.c_contiguous for a in fixed) or ids != {np.dtype(np.int64)}:
+            raise ModelError("the hand's actuator arrays must be contiguous (int64 ids)")
+        self._apply_table = np.array([a.ctypes.data for a in fixed] + [model.nu], np.int64)
+        self._apply_keep = fixed
+        self._hand_ctrl = kernels.hand_ctrl_at
+
+    @property
+    def rest_pos_m(self) -> np.ndarray:
+        """The grasp centre at q = 0, the rest pose (world, m): slide ctrl = target − rest."""
+        return self._rest_pos
 
     # --------------------------------------------------------------------- commands
 
@@ -147,9 +162,11 @@ class HumanHand:
 
     def apply(self, command: HandCommand) -> None:
         """Write the command into ``data.ctrl`` (clipped to the actuators' ranges)."""
-        kernels.hand_ctrl(_vector(command.target_pos_m), self.rest_pos_m, _vector(command.target_rpy_rad),
-                          _vector(command.pad_force_n), self._ctrl_lo, self._ctrl_hi, self._pad_lo, self._pad_hi,
-                          self._arm_act, self._pad_act, self.data.ctrl)
+        target, rpy, pads = command.target_pos_m, command.target_rpy_rad, command.pad_force_n
+        if not (type(target) is type(rpy) is type(pads) is np.ndarray
+                and target.dtype == rpy.dtype == pads.dtype == np.float64):  # the agent's: already
+            target, rpy, pads = _vector(target), _vector(rpy), _vector(pads)
+        self._hand_ctrl(self._apply_table, target, rpy, pads)
         if command.damping_scale != self._damping_scale:
             self._damping_scale = float(command.damping_scale)
             self.model.actuator_biasprm[self._slide_act, 2] = -self._slide_kv * self._damping_scale
@@ -265,6 +282,24 @@ class HumanHand:
             local[k] = f6[:3]
         return local
 
+    # ------------------------------------------- what the trial's compiled step reads
+    @property
+    def elliptic(self) -> bool:
+        """Whether the scene's friction cones are elliptic (`touch` reads ``efc_force``)."""
+        return self._elliptic
+
+    def touch_arrays(self, object_geoms: set[int]) -> tuple[np.ndarray, ...]:
+        """What `touch` reads besides the contacts, for a set of object geoms: per geom its
+        part code (−1: none) and the masks (hand part, hand any, object); the scratch
+        buffers (select, forward, local, scratch; replaced by `grow`); the index and the
+        middle pad's geom ids."""
+        return (self._part_code, *self._masks(object_geoms), self._select, self._forward, self._local,
+                self._scratch, self._index_geom, self._middle_geom)
+
+    def grow(self, size: int) -> None:
+        """New scratch buffers for ``size`` contacts."""
+        self._grow(size)
+
     def _grow(self, size: int) -> None:
         self._select = np.zeros(size, np.int64)
         self._forward = np.zeros(size, np.bool_)
@@ -294,12 +329,10 @@ class HumanHand:
         if ncon > self._select.size:
             self._grow(2 * ncon)
         if self._elliptic:  # the scene's cones: one kernel call for the whole touch
-            n, self._touching_other = kernels.hand_touch_elliptic(
+            self._touching_other = kernels.touch_elliptic(
                 geom, self._part_code, hand, obj, self._select, self._forward, contact.efc_address, contact.dim,
                 data.efc_force, contact.frame, contact.friction, self._local, self._index_geom, self._middle_geom,
                 self._scratch, self._touch)
-            if not n:
-                self._touch[:] = self._no_touch
             return self._touch
         n, self._touching_other = kernels.hand_select(geom, self._part_code, hand, obj, self._select, self._forward)
         if not n:
@@ -342,6 +375,12 @@ class HumanHand:
         geoms = object_geoms if object_geoms is not None else self.object_geoms(object_body)
         touch = self.touch(geoms)
         body = self.model.body(object_body).id if isinstance(object_body, str) else int(object_body)
+        return self.sense_of(touch, self._touching_other, body, t_s)
+
+    def sense_of(self, touch: np.ndarray, touching_other: bool, body: int, t_s: float) -> HumanSense:
+        """`sense` from this step's touch vector (`touch`'s, or the trial's compiled step's:
+        the same kernel) and whether the hand touches something else; ``body`` the
+        object's id."""
         views = self._body_views.get(body)
         if views is None:
             views = self._body_views[body] = (self.data.xpos[body], self.data.xmat[body].reshape(3, 3))
@@ -359,7 +398,7 @@ class HumanHand:
             force_on_hand_n=touch[kernels.TOUCH_FORCE].copy(),
             object_pos_m=views[0].copy(),
             object_xmat=views[1].copy(),
-            touching_other=self._touching_other,
+            touching_other=bool(touching_other),
             pad_closure_m=pads.copy(),
         )
         return sense

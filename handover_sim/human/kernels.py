@@ -14,8 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import carray
 
-from handover_sim.numba_ext import kernel
+from handover_sim.mjdata import any_pair  # noqa: F401  (the contact-pair test, with the hand's masks)
+from handover_sim.numba_ext import f64_at, i64_at, kernel
 
 
 # ----------------------------------------------------------------- the human hand's touch
@@ -200,6 +202,20 @@ def hand_ctrl(target: np.ndarray, rest: np.ndarray, rpy: np.ndarray, pad_force: 
         ctrl[pad_act[i]] = _clip(pad_force[i], pad_lo[i], pad_hi[i])
 
 
+#: Slots of `HumanHand`'s apply table (addresses): rest, the arm's and the pads' ranges,
+#: the actuator ids, data.ctrl; then nu.
+H_REST, H_LO, H_HI, H_PAD_LO, H_PAD_HI, H_ARM_ACT, H_PAD_ACT, H_CTRL, H_NU = range(9)
+HAND_TABLE_SIZE = 9
+
+
+@kernel
+def hand_ctrl_at(h: np.ndarray, target: np.ndarray, rpy: np.ndarray, pad_force: np.ndarray) -> None:
+    """`hand_ctrl` with its fixed arrays read from the apply table (one argument, not eight)."""
+    hand_ctrl(target, carray(f64_at(h[H_REST]), 3), rpy, pad_force, carray(f64_at(h[H_LO]), 6),
+              carray(f64_at(h[H_HI]), 6), carray(f64_at(h[H_PAD_LO]), 3), carray(f64_at(h[H_PAD_HI]), 3),
+              carray(i64_at(h[H_ARM_ACT]), 6), carray(i64_at(h[H_PAD_ACT]), 3), carray(f64_at(h[H_CTRL]), h[H_NU]))
+
+
 @kernel
 def _clip(v: float, lo: float, hi: float) -> float:
     """np.clip for one value: maximum then minimum, NaN propagating."""
@@ -208,17 +224,6 @@ def _clip(v: float, lo: float, hi: float) -> float:
     if v > hi:
         v = hi
     return v
-
-
-@kernel
-def any_pair(geom: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether any contact (rows of ``geom``, geom ids) joins a geom of mask ``a`` with
-    one of mask ``b`` (either order)."""
-    for k in range(geom.shape[0]):
-        g1, g2 = geom[k, 0], geom[k, 1]
-        if (a[g1] and b[g2]) or (a[g2] and b[g1]):
-            return True
-    return False
 
 
 @kernel
@@ -235,3 +240,32 @@ def hand_touch_elliptic(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarra
         hand_touch(n, select, forward, geom, frame, friction, local, part_code, index_geom, middle_geom, scratch,
                    out)
     return n, other
+
+
+@kernel
+def no_touch(out: np.ndarray) -> None:
+    """The touch of a step without a hand–object contact (Σ force is −0.0, as numpy's
+    negated empty sum; µ is inf)."""
+    for i in range(TOUCH_SIZE):
+        out[i] = 0.0
+    for i in range(3):
+        out[5 + i] = -0.0
+    out[TOUCH_MU] = math.inf
+
+
+@kernel
+def touch_elliptic(geom: np.ndarray, part_code: np.ndarray, hand: np.ndarray, obj: np.ndarray, select: np.ndarray,
+                   forward: np.ndarray, address: np.ndarray, dim: np.ndarray, efc_force: np.ndarray,
+                   frame: np.ndarray, friction: np.ndarray, local: np.ndarray, index_geom: int, middle_geom: int,
+                   scratch: np.ndarray, out: np.ndarray) -> bool:
+    """`HumanHand.touch` for elliptic cones: `hand_touch_elliptic` over the step's contacts
+    (rows of ``geom``, none possible), `no_touch` without a hand–object contact. Returns
+    whether the hand touches something else (``touching_other``)."""
+    if geom.shape[0] == 0:
+        no_touch(out)
+        return False
+    n, other = hand_touch_elliptic(geom, part_code, hand, obj, select, forward, address, dim, efc_force, frame,
+                                   friction, local, index_geom, middle_geom, scratch, out)
+    if not n:
+        no_touch(out)
+    return other

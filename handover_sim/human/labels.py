@@ -37,6 +37,7 @@ import numpy as np
 
 from handover_sim.human.hand import HumanHand
 from handover_sim.human import kernels
+from handover_sim.numba_ext import SUM_NUMPY, kernel, sum3, sum3_modes
 from handover_sim.physics import GRAVITY_M_PER_S2
 
 #: Largest angle between the thumb's push and the reversed fingers' push (deg).
@@ -45,6 +46,9 @@ MAX_OPPOSITION_ANGLE_DEG = 60.0
 DROP_DISTANCE_M = 0.05
 #: The part of `HumanHand.touch` the firm-grasp label keeps: P_T, P_F, µ, counts.
 _ROW = slice(kernels.TOUCH_PUSH_THUMB.start, kernels.TOUCH_COUNTS.stop)
+_ROW_START = _ROW.start
+#: Columns of the labeler's window (`FirmGraspLabeler.ring`).
+ROW_SIZE = _ROW.stop - _ROW.start
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,6 +112,17 @@ def is_firm_grasp_ground_truth(
     return details.firm, details
 
 
+@kernel
+def push_row(ring: np.ndarray, cursor: np.ndarray, touch: np.ndarray) -> None:
+    """`FirmGraspLabeler.update`: this step's [P_T, P_F, µ, counts] (the tail of a touch
+    vector, `HumanHand.touch`) into the window's ring at the cursor [next row, filled]."""
+    row = cursor[0]
+    for j in range(ring.shape[1]):
+        ring[row, j] = touch[_ROW_START + j]
+    cursor[0] = (row + 1) % ring.shape[0]
+    cursor[1] = min(cursor[1] + 1, ring.shape[0])
+
+
 class FirmGraspLabeler:
     """The firm-grasp label over a short window: call ``update`` every physics step and
     ``label`` at the release instant. P_T and P_F are averaged over the last
@@ -121,25 +136,34 @@ class FirmGraspLabeler:
         self.weight_n = float(model.body_subtreemass[self.body]) * GRAVITY_M_PER_S2
         self.n = max(1, int(round(window_s / model.opt.timestep)))
         # The window as a ring of rows [P_T, P_F, µ, counts] (the touch vector's tail),
-        # oldest first from `_next` once full.
-        self._ring = np.zeros((self.n, _ROW.stop - _ROW.start))
-        self._next = 0
-        self._filled = 0
+        # oldest first from the next row once full; the cursor is [next row, rows filled]
+        # (`push_row`, which the trial's compiled step calls too).
+        self._ring = np.zeros((self.n, ROW_SIZE))
+        self._cursor = np.zeros(2, np.int64)
+
+    @property
+    def ring(self) -> np.ndarray:
+        """The window's rows (read-only: the array is fixed, its contents not)."""
+        return self._ring
+
+    @property
+    def cursor(self) -> np.ndarray:
+        """[next row, rows filled] (int64; read-only as ``ring``)."""
+        return self._cursor
 
     def update(self, data: mujoco.MjData) -> None:
-        self._ring[self._next] = self.hand.touch(self.geoms)[_ROW]
-        self._next = (self._next + 1) % self.n
-        self._filled = min(self._filled + 1, self.n)
+        push_row(self._ring, self._cursor, self.hand.touch(self.geoms))
 
     @property
     def filled(self) -> bool:
         """Whether ``update`` has been called at least once (``label`` is defined)."""
-        return self._filled > 0
+        return self._cursor[1] > 0
 
     def label(self) -> tuple[bool, FirmGraspDetails]:
-        if not self._filled:
+        next_row, filled = (int(v) for v in self._cursor)
+        if not filled:
             raise ValueError("FirmGraspLabeler.label() before any update()")
-        order = np.arange(self._next - self._filled, self._next) % self.n
+        order = np.arange(next_row - filled, next_row) % self.n
         rows = self._ring[order]
         p_t = np.mean(rows[:, 0:3], axis=0)
         p_f = np.mean(rows[:, 3:6], axis=0)
@@ -165,9 +189,48 @@ def floor_geoms(model: mujoco.MjModel, names: tuple[str, ...] = ("floor",)) -> s
     }
 
 
+#: Layout of `DropDetector.state`: release time (NaN before it), the last check's time,
+#: the largest displacement so far (m), dropped (0/1), the object's origin in the hand's
+#: grasp frame at the release (3).
+D_RELEASE, D_LAST, D_MAX, D_DROPPED, D_REF, D_SIZE = 0, 1, 2, 3, 4, 7
+#: `drop_step`'s answers: not watching, fell from the hand, still in it (the floor decides).
+DROP_IDLE, DROP_FELL, DROP_HELD = 0, 1, 2
+
+
+@kernel
+def in_hand_frame(rot: np.ndarray, position: np.ndarray, grasp: np.ndarray, gemv: int, out: np.ndarray) -> None:
+    """``rot.T @ (position − grasp)`` into ``out``: a point in the hand's grasp frame
+    (``rot`` the hand's xmat, 3×3), numpy's arithmetic, the product summed as numpy's
+    BLAS sums it here (``gemv``: `numba_ext.sum3_modes`; tests/human/test_labels.py)."""
+    d0, d1, d2 = position[0] - grasp[0], position[1] - grasp[1], position[2] - grasp[2]
+    for r in range(3):
+        out[r] = sum3(rot[0, r], d0, rot[1, r], d1, rot[2, r], d2, gemv)
+
+
+@kernel
+def drop_step(state: np.ndarray, rot: np.ndarray, position: np.ndarray, grasp: np.ndarray, settle_s: float,
+              distance_m: float, t: float, dot: int, gemv: int) -> int:
+    """`DropDetector.update`'s arithmetic: the check's time, then, while watching, the
+    object's displacement in the hand since the release (np.linalg.norm's sum, ``dot``)
+    and its peak. DROP_IDLE, DROP_FELL (beyond ``distance_m``) or DROP_HELD."""
+    state[D_LAST] = t
+    release = state[D_RELEASE]
+    if release != release or state[D_DROPPED] != 0.0 or t - release > settle_s:
+        return DROP_IDLE
+    here = np.empty(3)
+    in_hand_frame(rot, position, grasp, gemv, here)
+    m0, m1, m2 = here[0] - state[D_REF], here[1] - state[D_REF + 1], here[2] - state[D_REF + 2]
+    displacement = math.sqrt(sum3(m0, m0, m1, m1, m2, m2, dot))
+    if displacement > state[D_MAX]:  # Python's max(peak, displacement)
+        state[D_MAX] = displacement
+    return DROP_FELL if displacement > distance_m else DROP_HELD
+
+
 class DropDetector:
     """Watches the object after the release: ``dropped`` once it falls away or lands
-    within ``settle_s`` of the release."""
+    within ``settle_s`` of the release. Its numbers live in ``state`` (`drop_step`, which
+    the trial's compiled step calls too; numpy where its sums are not one `sum3` knows:
+    ``compiled`` False)."""
 
     def __init__(
         self,
@@ -184,46 +247,111 @@ class DropDetector:
         self.object_geoms = hand.object_geoms(self.body)
         self.floor = floor if floor is not None else floor_geoms(model)
         self.distance_m, self.settle_s = distance_m, settle_s
-        self.t_release: float | None = None
-        self._t_last = -math.inf
-        self.dropped = False
+        self._state = np.zeros(D_SIZE)
+        self._state[D_RELEASE], self._state[D_LAST] = math.nan, -math.inf
         self.reason = ""
         self.t_dropped: float | None = None
-        self.max_displacement_m = 0.0
         # Per-geom masks of the floor and the object for the per-step contact test.
         self._floor_mask = np.zeros(model.ngeom, np.bool_)
         self._floor_mask[list(self.floor)] = True
         self._object_mask = np.zeros(model.ngeom, np.bool_)
         self._object_mask[list(self.object_geoms)] = True
+        self._views: tuple | None = None
+        #: How numpy sums the displacement's norm and the frame's product here.
+        self.sums = sum3_modes()
+        self.compiled = SUM_NUMPY not in self.sums
+
+    @property
+    def state(self) -> np.ndarray:
+        """The watch's numbers (layout ``D_*``; read-only: the array is fixed, its contents not)."""
+        return self._state
+
+    @property
+    def t_release(self) -> float | None:
+        release = float(self._state[D_RELEASE])
+        return None if math.isnan(release) else release
+
+    @property
+    def dropped(self) -> bool:
+        return bool(self._state[D_DROPPED])
+
+    @property
+    def max_displacement_m(self) -> float:
+        return float(self._state[D_MAX])
+
+    @property
+    def ref(self) -> np.ndarray:
+        """The object's origin in the hand's grasp frame at the release."""
+        return self._state[D_REF:D_REF + 3]
+
+    def frame_views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What `drop_step` reads, in place: the hand's xmat (3×3), the object's origin,
+        the grasp centre (views into data, made once per MjData: its buffers never move)."""
+        views = self._views
+        if views is None or views[0] is not data:
+            hand = self.hand
+            views = self._views = (data, data.xmat[hand.hand_body].reshape(3, 3), data.xpos[self.body],
+                                   data.site_xpos[hand.grasp_site])
+        return views[1:]
 
     def _in_hand(self, data: mujoco.MjData) -> np.ndarray:
-        # The hand's frame read in place (views into data; the same numbers as copies).
-        hand = self.hand
-        body = hand.hand_body
-        rot = data.xmat[body].reshape(3, 3)
-        return rot.T @ (data.xpos[self.body] - data.site_xpos[hand.grasp_site])
+        rot, position, grasp = self.frame_views(data)
+        if not self.compiled:
+            return rot.T @ (position - grasp)
+        out = np.empty(3)
+        in_hand_frame(rot, position, grasp, self.sums[1], out)
+        return out
 
     def start(self, data: mujoco.MjData, t_s: float) -> None:
         """Call at the release instant."""
-        self.t_release = float(t_s)
-        self.ref = self._in_hand(data)
+        self._state[D_RELEASE] = float(t_s)
+        self._state[D_REF:D_REF + 3] = self._in_hand(data)
 
     @property
     def done(self) -> bool:
         """True when the settle window has passed (or the object already dropped)."""
-        return self.dropped or (self.t_release is not None and self._t_last - self.t_release >= self.settle_s)
+        return self.dropped or (self.t_release is not None and self._state[D_LAST] - self.t_release >= self.settle_s)
 
     def update(self, data: mujoco.MjData, t_s: float) -> bool:
         """Check now; returns ``dropped``."""
-        self._t_last = float(t_s)
+        if self.compiled:
+            answer = drop_step(self._state, *self.frame_views(data), self.settle_s, self.distance_m, float(t_s),
+                               *self.sums)
+        else:
+            answer = self._numpy_step(data, float(t_s))
+        if answer == DROP_FELL:
+            self.fell(t_s)
+        elif answer == DROP_HELD and self.touches_floor(data):
+            self.landed(t_s)
+        return self.dropped
+
+    def _numpy_step(self, data: mujoco.MjData, t_s: float) -> int:
+        """`drop_step` in numpy (where its sums are not numpy's)."""
+        state = self._state
+        state[D_LAST] = t_s
         if self.t_release is None or self.dropped or t_s - self.t_release > self.settle_s:
-            return self.dropped
+            return DROP_IDLE
         displacement = float(np.linalg.norm(self._in_hand(data) - self.ref))
-        self.max_displacement_m = max(self.max_displacement_m, displacement)
-        if displacement > self.distance_m:
-            self.dropped, self.reason, self.t_dropped = True, "fell_from_hand", float(t_s)
-            return True
-        if data.ncon and kernels.any_pair(data.contact.geom, self._floor_mask, self._object_mask):
-            self.dropped, self.reason, self.t_dropped = True, "floor", float(t_s)
-            return True
-        return False
+        state[D_MAX] = max(float(state[D_MAX]), displacement)
+        return DROP_FELL if displacement > self.distance_m else DROP_HELD
+
+    def fell(self, t_s: float) -> None:
+        """The object fell from the hand at ``t_s`` (`drop_step`'s DROP_FELL)."""
+        self._drop("fell_from_hand", t_s)
+
+    def landed(self, t_s: float) -> None:
+        """The object touched the floor at ``t_s`` while watched."""
+        self._drop("floor", t_s)
+
+    def _drop(self, reason: str, t_s: float) -> None:
+        self._state[D_DROPPED] = 1.0
+        self.reason, self.t_dropped = reason, float(t_s)
+
+    def touches_floor(self, data: mujoco.MjData) -> bool:
+        """Whether a contact joins the object and the floor now."""
+        return bool(data.ncon and kernels.any_pair(data.contact.geom, self._floor_mask, self._object_mask))
+
+    @property
+    def masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-geom masks of the floor and the object (read-only, as the contact test reads them)."""
+        return self._floor_mask, self._object_mask

@@ -9,7 +9,10 @@ One step, split so the human and the policy act on the state at the step's start
                   integration), then the observer with the F/T reading
 
 The per-step arithmetic of the components runs in three compiled calls on one table of
-addresses (`handover_sim.rig.step`): the components' own kernels, called in order.
+addresses (`handover_sim.rig.step`): the components' own kernels, called in order; two
+on a step where nothing acts between `begin_step` and `end_step` (``through``). The
+trial's loop calls `physics` and then the F/T reading and the observer through its own
+compiled step (`handover_sim.trial.step`), with the ground truth in the same call.
 
 The rig owns what a command means: the operational box and the wrist reach limit
 (`handover_sim.robot.limits`), the release (the arm holds where it is while the gripper
@@ -80,6 +83,10 @@ class RobotRig:
                                self.observer)
         self._table = self._step.table
         self._peaks = self._step.peaks
+        # The step's calls, bound once (module attribute lookups cost at 1 kHz).
+        self._step1, self._step2 = mujoco.mj_step1, mujoco.mj_step2
+        self._begin, self._begin_through = step.begin_step, step.begin_through
+        self._before, self._after, self._clip = step.before_physics, step.after_physics, step.clip_target
         # The components' arrays each step's observation copies: fixed (never rebound),
         # so held here once instead of looked up through the components every step.
         self._reference, self._desired = self.controller.reference, self.controller.desired_velocity
@@ -159,6 +166,16 @@ class RobotRig:
         self._step.set_limits(limits)  # what the compiled clip reads
 
     @property
+    def step_table(self) -> np.ndarray:
+        """The compiled step's address table (`rig.step.StepTable`; the trial's step reads it)."""
+        return self._table
+
+    @property
+    def finger_mask(self) -> np.ndarray:
+        """Per geom: whether it is a finger's (pad or finger body)."""
+        return self._finger_mask
+
+    @property
     def ft_force_world(self) -> np.ndarray:
         """Latest F/T force on the gripper, world frame (N; the sensor's own vector)."""
         return self.ft.world
@@ -194,36 +211,61 @@ class RobotRig:
         return self.observation(time_s, self.camera.estimate)
 
     # --- the loop --------------------------------------------------------------------
-    def begin_step(self) -> ArmState:
-        mujoco.mj_step1(self.model, self.data)
-        left = step.begin_step(self._table)  # ArmState.update (but a due refresh); the force peaks
+    def begin_step(self, through: bool = False) -> bool:
+        """mj_step1 and the arm's step; ``through``: nothing acts on the rig before
+        `end_step` this step (no command, no human update), so the controller's torques
+        and the gripper's servo are computed now too, in the same compiled call, when
+        nothing is due in Python first. Returns whether they were (pass it to `end_step`)."""
+        self._step1(self.model, self.data)
+        if through and self.controller.folded_version == self.state.dynamics_version:
+            left = self._begin_through(self._table)
+            if left == step.BEFORE_DONE:
+                return True
+        else:
+            left = self._begin(self._table)  # ArmState.update (but a due refresh); the force peaks
         if left:
             if left & step.PEAKS_TO_PYTHON:
                 fold_with_math_hypot(self.observer.force, self._peaks)
             if left & step.DYNAMICS_DUE:
                 self.state.refresh_dynamics()
-        return self.state
+        return False
 
-    def end_step(self) -> None:
-        state, controller, observer, ft = self.state, self.controller, self.observer, self.ft
-        if controller.folded_version != state.dynamics_version:
-            controller.fold_gains(state)
-        step.before_physics(self._table)  # the controller's torques, the gripper's servo
-        mujoco.mj_step2(self.model, self.data)
+    def end_step(self, before_done: bool = False) -> None:
+        """The rest of the step: `physics`, then the F/T reading and the observer."""
+        if self.physics(before_done):
+            while not self._after(self._table):  # ft.force_world(), observer.update(…)
+                self.ft.refill_noise()
+
+    def physics(self, before_done: bool = False) -> bool:
+        """`end_step` up to the sensors: the controller's torques and the gripper's servo
+        (unless `begin_step` did them: ``before_done``), mj_step2; a faulty F/T sensor is
+        read here, in Python. Returns whether the compiled F/T reading and observer step
+        (`step.after_physics`, which answers False when the noise block needs a refill)
+        are still to do."""
+        state, observer = self.state, self.observer
+        if not before_done:
+            controller = self.controller
+            if controller.folded_version != state.dynamics_version:
+                controller.fold_gains(state)
+            self._before(self._table)  # the controller's torques, the gripper's servo
+        self._step2(self.model, self.data)
         if observer.map_version != state.dynamics_version and self._observing:
             observer.refresh_map(state)  # what observer.update does first
-        if not ft.fault_free:
-            ft.force_world()
-            if self._observing:
-                observer.update(state, ft.world)
-            return
-        while not step.after_physics(self._table):  # ft.force_world(), observer.update(…)
-            ft.refill_noise()
+        ft = self.ft
+        if ft.fault_free:
+            return True
+        ft.force_world()
+        if self._observing:
+            observer.update(state, ft.world)
+        return False
 
     def observe(self, time_s: float, hand_position_m: np.ndarray) -> Observation:
         """The camera's update with the hand where it is now, then what the policy sees."""
         # The camera's estimate is a new array per frame, never written: shared read-only.
-        return self._observation(time_s, self.camera.update(time_s, hand_position_m))
+        camera = self.camera
+        if time_s + 1e-9 < camera.next_event_s:  # `update` would change nothing
+            return self._observation(time_s, camera.estimate)
+        return self._observation(time_s, camera.update(time_s, hand_position_m))
 
     def _share_mass(self) -> None:
         self._mass = self.state.lambda_t.copy()
@@ -236,12 +278,12 @@ class RobotRig:
         latency); after it, the arm holds and later commands change nothing."""
         if self.released:
             return
-        clipped = step.clip_target(self._table, command.reference_m)  # into controller.target
+        clipped = self._clip(self._table, command.reference_m)  # into controller.target
         if clipped:
             if clipped < 0:  # not a 3-vector: numpy's own broadcasting (and its errors), then again
                 reference = np.broadcast_to(np.asarray(command.reference_m, dtype=float), (3,))
-                clipped = step.clip_target(self._table, reference)
-            if clipped:  # the wrist is at its reach or near it: the exact test decides
+                clipped = self._clip(self._table, reference)
+            if clipped:  # the reach limit in numpy (`ReachLimits.within_reach`)
                 self.limits.within_reach(self.controller.target)
         if command.release:
             self.released = True
@@ -282,8 +324,7 @@ class RobotRig:
 
     def step(self) -> None:
         """One step with no human or policy in between."""
-        self.begin_step()
-        self.end_step()
+        self.end_step(self.begin_step(True))
 
     def touches(self, geoms: set[int]) -> bool:
         """Whether a finger (pad or finger body) is in contact with any of `geoms`."""

@@ -9,7 +9,9 @@
     after_physics    after mj_step2: the F/T reading with its noise (`sensing.ft.read_ft`),
                      the momentum observer (`sensing.observer.observer_step`)
 
-plus `clip_target`, a command's reference into the box (`robot.limits.clip_into_box`).
+plus `begin_through`, the first two in one call for a step where nothing acts between
+them (no command, no human update: `RobotRig.begin_step(through=True)`), and
+`clip_target`, a command's reference into the box (`robot.limits.clip_into_box`).
 The step holds no arithmetic of its own: each call is the components' kernels in order,
 on views of the table's memory; only the Python between them is gone.
 
@@ -30,12 +32,12 @@ from handover_sim.numba_ext import f64_at, i64_at, kernel
 from handover_sim.rig.peaks import PEAKS_SIZE, force_peaks
 from handover_sim.robot.controller import control_step
 from handover_sim.robot.gripper import GRIP_SIZE, gripper_step
-from handover_sim.robot.limits import LIM_SIZE, clip_into_box
+from handover_sim.robot.limits import LIM_SIZE, clip_into_box, pull_within_reach
 from handover_sim.robot.model import arm_step
 from handover_sim.sensing.ft import NOISE_BLOCK, read_ft
 from handover_sim.sensing.observer import observer_step
 
-__all__ = ["StepTable", "after_physics", "before_physics", "begin_step", "clip_target"]
+__all__ = ["StepTable", "after_physics", "before_physics", "begin_step", "begin_through", "clip_target"]
 
 # Slots of the step table: addresses (A_*), integers and flags.
 A_CDOF, A_COM, A_TCP_POS, A_TCP_MAT, A_FT_MAT, A_QPOS, A_QVEL, A_BIAS, A_CTRL = range(9)
@@ -46,8 +48,9 @@ OBSERVING, A_OBS_FORCE, A_OBS_REF, A_OBS_WDT, A_OBS_MAP, A_OBS_GAINS, A_LIMITS, 
 A_ARM_CLOCK = 42
 TABLE_SIZE = 43
 #: What `begin_step` leaves to Python (bits of its answer): the arm's dynamics refresh
-#: (`ArmState.refresh_dynamics`), the peaks of a subnormal force (`fold_with_math_hypot`).
-DYNAMICS_DUE, PEAKS_TO_PYTHON = 1, 2
+#: (`ArmState.refresh_dynamics`), the peaks of a subnormal force (`fold_with_math_hypot`);
+#: `begin_through`'s answer when it did `before_physics` too.
+DYNAMICS_DUE, PEAKS_TO_PYTHON, BEFORE_DONE = 1, 2, 4
 
 
 @kernel
@@ -85,6 +88,17 @@ def before_physics(t: np.ndarray) -> None:
 
 
 @kernel
+def begin_through(t: np.ndarray) -> int:
+    """`begin_step`, then, if it left nothing to Python, `before_physics` (answer
+    BEFORE_DONE); else its answer, `before_physics` not done."""
+    left = begin_step(t)
+    if left:
+        return left
+    before_physics(t)
+    return BEFORE_DONE
+
+
+@kernel
 def after_physics(t: np.ndarray) -> bool:
     """After mj_step2: `read_ft` (a sensor without faults), then, if observing,
     `observer_step` (its map refreshed by Python). Returns False, having done nothing,
@@ -102,9 +116,10 @@ def after_physics(t: np.ndarray) -> bool:
 
 @kernel
 def clip_target(t: np.ndarray, reference) -> int:
-    """r_d into the controller's target: `clip_into_box` when limits are set (its answer:
-    1 when `ReachLimits.within_reach` must decide), else as given (0); −1, having done
-    nothing, for a reference that is not 3 long."""
+    """r_d into the controller's target: when limits are set, `clip_into_box` and, where
+    the wrist may be beyond its reach, `pull_within_reach`; else as given. Returns 0; 1
+    when `ReachLimits.within_reach` must pull it in (in numpy); −1, having done nothing,
+    for a reference that is not 3 long."""
     if len(reference) != 3:
         return -1
     target = _v(t, A_TARGET, 3)
@@ -112,7 +127,10 @@ def clip_target(t: np.ndarray, reference) -> int:
         for i in range(3):
             target[i] = reference[i]
         return 0
-    return clip_into_box(_v(t, A_LIMITS, LIM_SIZE), reference, target)
+    limits = _v(t, A_LIMITS, LIM_SIZE)
+    if clip_into_box(limits, reference, target) and not pull_within_reach(limits, target):
+        return 1
+    return 0
 
 
 def _address(array: np.ndarray, dtype=np.float64) -> int:

@@ -12,7 +12,7 @@ from handover_sim.numba_ext import kernel
 from handover_sim.robot.model import FINGER_OPEN_M, RobotIndex
 
 __all__ = ["GRIPPER_LATENCY_S", "GRIP_COMMAND", "GRIP_GOAL", "GRIP_OPEN_IN", "GRIP_OPEN_M", "GRIP_SIZE", "GRIP_STEP",
-           "Gripper", "gripper_step"]
+           "Gripper", "gripper_step", "opens_within", "release_pending"]
 
 #: Layout of `Gripper`'s state vector.
 GRIP_COMMAND, GRIP_GOAL, GRIP_OPEN_IN, GRIP_STEP, GRIP_OPEN_M, GRIP_SIZE = 0, 1, 2, 3, 4, 5
@@ -36,6 +36,18 @@ def gripper_step(state: np.ndarray, left: np.ndarray, right: np.ndarray, ctrl: n
         move = step
     state[GRIP_COMMAND] += move
     ctrl[0] = state[GRIP_COMMAND]
+
+
+@kernel
+def release_pending(state: np.ndarray) -> bool:
+    """A release was commanded and the fingers have not started to open yet."""
+    return state[GRIP_OPEN_IN] >= 0.0
+
+
+@kernel
+def opens_within(state: np.ndarray, steps: int) -> bool:
+    """The fingers started to open, or start within ``steps`` steps (after a release)."""
+    return not release_pending(state) or int(state[GRIP_OPEN_IN]) <= steps
 
 
 #: The Franka Hand's release command latency (s): see `Gripper` for the measurements
@@ -150,9 +162,9 @@ class Gripper:
 
     def opens_within(self, steps: int) -> bool:
         """The fingers started to open, or start within ``steps`` steps (after a release)."""
-        return self._open_in is None or self._open_in <= steps
+        return opens_within(self._state, steps)
 
     @property
     def release_pending(self) -> bool:
         """A release was commanded and the fingers have not started to open yet."""
-        return self._state[GRIP_OPEN_IN] >= 0.0
+        return release_pending(self._state)

@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from handover_sim.numba_ext import kernel
+from handover_sim.numba_ext import SUM_NUMPY, kernel, sum3, sum3_modes
 
 __all__ = ["LIM_SIZE", "REACH_MARGIN", "SHOULDER_BODY", "WORKSPACE_HALF_EXTENT_M", "WRIST_BODY", "WRIST_REACH_M",
-           "ReachLimits", "clip_into_box"]
+           "ReachLimits", "clip_into_box", "pull_within_reach"]
 
 #: Farthest the wrist (joint 7, fr3_link7) may be taken from the shoulder (joint 2,
 #: fr3_link2) (m). Holding an object from above, the wrist sits 0.24 m over the TCP;
@@ -40,8 +40,9 @@ WORKSPACE_HALF_EXTENT_M = (0.15, 0.20, 0.15)
 #: The body at the shoulder joint (joint 2) and the one at the wrist (joint 7).
 SHOULDER_BODY = "fr3_link2"
 WRIST_BODY = "fr3_link7"
-#: Layout of `ReachLimits.packed`: box low, box high, shoulder, wrist − TCP, reach.
-LIM_LO, LIM_HI, LIM_SHOULDER, LIM_WRIST, LIM_REACH, LIM_SIZE = 0, 3, 6, 9, 12, 13
+#: Layout of `ReachLimits.packed`: box low, box high, shoulder, wrist − TCP, reach, how
+#: numpy sums the wrist's distance here (`numba_ext.sum3_modes`).
+LIM_LO, LIM_HI, LIM_SHOULDER, LIM_WRIST, LIM_REACH, LIM_SUM, LIM_SIZE = 0, 3, 6, 9, 12, 13, 14
 #: Relative margin of `clip_into_box`'s reach test: within it the exact (numpy) test decides.
 REACH_MARGIN = 1e-9
 
@@ -50,8 +51,8 @@ REACH_MARGIN = 1e-9
 def clip_into_box(lim: np.ndarray, reference: np.ndarray, target: np.ndarray) -> int:
     """The reference (3,) clipped into the box of ``lim`` (`ReachLimits.packed`) into
     ``target``: np.minimum(np.maximum(·, lo), hi), NaN kept. Returns 1 when the wrist may
-    then be beyond its reach (within `REACH_MARGIN`): `ReachLimits.within_reach` decides
-    on the target as written; 0 when it is surely within."""
+    then be beyond its reach (within `REACH_MARGIN`): `pull_within_reach` decides on the
+    target as written; 0 when it is surely within."""
     length2 = 0.0
     for i in range(3):
         x, lo, hi = reference[i], lim[LIM_LO + i], lim[LIM_HI + i]
@@ -61,6 +62,29 @@ def clip_into_box(lim: np.ndarray, reference: np.ndarray, target: np.ndarray) ->
         length2 += arm * arm
     reach = lim[LIM_REACH]
     return 1 if length2 >= reach * reach * (1.0 - REACH_MARGIN) else 0
+
+
+@kernel
+def pull_within_reach(lim: np.ndarray, target: np.ndarray) -> bool:
+    """`ReachLimits.within_reach` on ``lim`` (`ReachLimits.packed`): the target (3,) pulled
+    in, in place, so the wrist stays within reach of the shoulder: numpy's arithmetic
+    element by element, its ``arm.dot(arm)`` as numpy's BLAS sums it here (`sum3`; the
+    rig's tests check it against numpy). False, having done nothing, where that sum is
+    not one `sum3` knows (SUM_NUMPY): numpy then."""
+    mode = int(lim[LIM_SUM])
+    if mode == SUM_NUMPY:
+        return False
+    a0 = target[0] + lim[LIM_WRIST] - lim[LIM_SHOULDER]
+    a1 = target[1] + lim[LIM_WRIST + 1] - lim[LIM_SHOULDER + 1]
+    a2 = target[2] + lim[LIM_WRIST + 2] - lim[LIM_SHOULDER + 2]
+    length = math.sqrt(sum3(a0, a0, a1, a1, a2, a2, mode))
+    reach = lim[LIM_REACH]
+    if length > reach:
+        scale = reach / length
+        target[0] = lim[LIM_SHOULDER] + a0 * scale - lim[LIM_WRIST]
+        target[1] = lim[LIM_SHOULDER + 1] + a1 * scale - lim[LIM_WRIST + 1]
+        target[2] = lim[LIM_SHOULDER + 2] + a2 * scale - lim[LIM_WRIST + 2]
+    return True
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,7 +105,7 @@ class ReachLimits:
         packed = np.zeros(LIM_SIZE)
         packed[LIM_LO:LIM_LO + 3], packed[LIM_HI:LIM_HI + 3] = self.box_lo_m, self.box_hi_m
         packed[LIM_SHOULDER:LIM_SHOULDER + 3], packed[LIM_WRIST:LIM_WRIST + 3] = self.shoulder_m, self.wrist_from_tcp_m
-        packed[LIM_REACH] = self.reach_m
+        packed[LIM_REACH], packed[LIM_SUM] = self.reach_m, sum3_modes()[0]
         packed.flags.writeable = False
         object.__setattr__(self, "packed", packed)
 
@@ -103,7 +127,10 @@ class ReachLimits:
         return out
 
     def within_reach(self, target: np.ndarray) -> None:
-        """Pull a TCP target in (in place) so the wrist stays within `reach_m` of the shoulder."""
+        """Pull a TCP target (3,) in (in place) so the wrist stays within `reach_m` of the
+        shoulder (`pull_within_reach`, or numpy where it cannot give numpy's sum)."""
+        if pull_within_reach(self.packed, target):
+            return
         arm = target + self.wrist_from_tcp_m - self.shoulder_m
         length = math.sqrt(arm.dot(arm))  # np.linalg.norm's own formula, without its wrapper
         if length > self.reach_m:

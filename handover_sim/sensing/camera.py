@@ -31,12 +31,15 @@ class HandCamera:
         self.lost_frames = 0
         self._pending: deque[tuple[float, np.ndarray]] = deque()
         self._next_capture = 0.0
+        #: The time of the next capture or delivery: `update` changes nothing (and
+        #: returns ``estimate``) while ``time_s + 1e-9`` is below it.
+        self.next_event_s = 0.0
         self.estimate: np.ndarray | None = None
 
     def reset(self, time_s: float, true_position: np.ndarray) -> None:
         """Start with one delivered frame (the view before the trial starts)."""
         self._pending.clear()
-        self._next_capture = time_s + self.period
+        self._next_capture = self.next_event_s = time_s + self.period
         self.estimate = self._measure(true_position)
 
     def _measure(self, true_position: np.ndarray) -> np.ndarray:
@@ -55,6 +58,8 @@ class HandCamera:
             else:
                 self._pending.append((self._next_capture + self.latency, frame))
             self._next_capture += self.period
-        while self._pending and self._pending[0][0] <= time_s + 1e-9:
-            self.estimate = self._pending.popleft()[1]
+        pending = self._pending
+        while pending and pending[0][0] <= time_s + 1e-9:
+            self.estimate = pending.popleft()[1]
+        self.next_event_s = min(self._next_capture, pending[0][0]) if pending else self._next_capture
         return self.estimate

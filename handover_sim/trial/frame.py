@@ -29,7 +29,7 @@ from handover_sim.policy.interface import PolicyDiagnostics
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.trial.result import TrialResult
 
-__all__ = ["GroundTruth", "Recorder", "RobotFrame", "StepFrame", "TrialInfo"]
+__all__ = ["GroundTruth", "Recorder", "RobotFrame", "StepFrame", "TrialInfo", "step_frame"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,3 +144,18 @@ class Recorder(Protocol):
     def step(self, frame: StepFrame) -> None: ...
 
     def finish(self, info: TrialInfo, result: TrialResult) -> None: ...
+
+
+def step_frame(step: int, time_s: float, observation: Observation | None, action: Action | None, diagnostics,
+               events: tuple[str, ...], rig, data: mujoco.MjData, object_body: int, sense: HumanSense | None, agent,
+               watch, firm: bool | None) -> StepFrame:
+    """A trial's step as a frozen frame (copies of everything that changes): its rig,
+    data, human agent and outcome watch (`Trial._frame`)."""
+    drop = watch.drop
+    xpos, xquat = data.xpos.copy(), data.xquat.copy()
+    robot = RobotFrame(rig.state.position.copy(), rig.target.copy(), rig.reference.copy(), rig.wrench.copy(),
+                       rig.gripper_opening_m, rig.load_n)
+    truth = GroundTruth(sense, agent.behaviour, agent.phase_name, xpos[object_body], xquat[object_body],
+                        watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
+                        drop.reason, firm)
+    return StepFrame(step, time_s, observation, action, diagnostics, robot, truth, xpos, xquat, events)

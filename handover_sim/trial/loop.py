@@ -13,11 +13,11 @@ The trial is a steppable core, the one loop every driver runs: `start` (setup), 
 observation, before the robot's command) and `act` answers it and ends that step, until
 `advance` returns None; `finish` gives the result. One step reads as its named parts:
 `_begin_step` (clock, rig, human) → `_observe` + `_command` at a decision point →
-`_end_step` (physics, what the human feels, `_watch_truth`, `_record`, the checks, the
-end conditions of `OutcomeWatch.ended`) → `_close` at the end. Two drivers:
-`Trial.run` (the protocol's path: the trial's policy stepped at its own step period,
-`step_period`) and `handover_sim.env.ReleaseEnv` (the policy's motion between an
-agent's decisions, `SeparablePolicy`).
+`_end_step` (physics, then one compiled call for the sensors and the ground truth,
+`trial.step`; `_watch_truth` with what it found, `_record`, the checks, the end conditions
+of `OutcomeWatch.ended`) → `_close` at the end. Two drivers: `Trial.run` (the protocol's
+path: the policy stepped at its own step period, `step_period`) and
+`handover_sim.env.ReleaseEnv` (the policy's motion between an agent's decisions).
 
 Rates: the human senses and re-plans every `[agent] update_rate_hz` (200 Hz; 5 ms holds
 against its ≥ 50 ms time constants, see scenarios/behaviours.toml) and its command holds in
@@ -55,10 +55,12 @@ from handover_sim.rig.robot_rig import RobotRig
 from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
 from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation
-from handover_sim.trial.frame import GroundTruth, Recorder, RobotFrame, StepFrame, TrialInfo
+from handover_sim.trial.frame import Recorder, StepFrame, TrialInfo, step_frame
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.outcome import LabelWindow, OutcomeWatch
 from handover_sim.trial.result import TrialResult
+from handover_sim.trial.step import DROP_WATCH, FELL, FIRST_CONTACT, LET_GO, ON_FLOOR, OTHER, SENSE, TrialStep, end_step
+from handover_sim.trial.step import check_state
 
 __all__ = ["CHECK_EVERY", "OBJECT_BODY", "DecisionPoint", "Trial"]
 
@@ -75,6 +77,9 @@ class DecisionPoint(NamedTuple):
     time_s: float
     #: What the robot observes this step (the policy's input).
     observation: Observation
+
+
+_new_point = _new_command = tuple.__new__  # a step's named tuples, as their __new__ builds them
 
 
 class Trial:
@@ -132,6 +137,10 @@ class Trial:
         self._action: Action | None = None
         self._observed = self._pending = self._done = False
         self._felt: HumanSense | None = None
+        self._step: TrialStep | None = None  # the compiled step after physics (at the first `advance`)
+        self._decide = self._before_done = False
+        self._dt, self._max_s, self._camera, self._tcp = (self.rig.dt, self.settings.max_duration_s, self.rig.camera,
+                                                          self.rig.state.position)  # the TCP: a view into data
 
     @property
     def labeler(self) -> FirmGraspLabeler:
@@ -167,14 +176,7 @@ class Trial:
         self.sense = self.hand.sense(self.object_id, 0.0, object_geoms=self.object_geoms)
 
     def _check(self, where: str) -> None:
-        data = self.data
-        # The counts as one array (iterating `data.warning` builds a struct per kind: 130 µs).
-        numbers = data.warning.number
-        if numbers.any():
-            warnings = [mujoco.mjtWarning(i).name for i, n in enumerate(numbers) if n]
-            raise SimulationError(f"MuJoCo warning {', '.join(warnings)} during {where} at t = {self.time_s:.3f} s")
-        if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
-            raise SimulationError(f"non-finite state during {where} at t = {self.time_s:.3f} s")
+        check_state(self.data, where, self.time_s, None if self._step is None else self._step.contacts)
 
     # ------------------------------------------------------------------ the core
     def run(self, recorder: Recorder | None = None, *, tick: Callable[[], None] | None = None) -> TrialResult:
@@ -226,15 +228,22 @@ class Trial:
         the trial's end (None; then `finish`)."""
         if self._pending:
             raise RuntimeError("Trial.advance: answer the pending decision point with act() first")
+        if self._step is None and not self._done:  # the compiled step after physics (`trial.step`)
+            step = self._step = TrialStep(self.data, self.rig, self.hand, self.object_geoms, self.watch.labeler,
+                                          self.watch.drop, self._labels, self._every)
+            self._step_table, self._prepare = step.table, step.prepare
         try:
             while not self._done:
                 t = self._begin_step()
-                if self._hold is None and (self._steps % self._period == 0 or self._steps == 1):
+                if self._decide:
                     self._pending = True
-                    return DecisionPoint(self._steps, t, self._observe(t))
+                    return _new_point(DecisionPoint, (self._steps, t, self._observe(t)))
                 # The policy holds its last Action (the controller keeps r_d; once released
-                # the rig holds the arm); the camera still sees every step.
-                self.rig.camera.update(t, self.hand.palm_view)
+                # the rig holds the arm); the camera still sees every step (it changes
+                # nothing before its next event, `HandCamera.next_event_s`).
+                camera = self._camera
+                if t + 1e-9 >= camera.next_event_s:
+                    camera.update(t, self.hand.palm_view)
                 self._action, self._observed = None, False
                 self._end_step(t)
         except SimulationError as err:
@@ -274,16 +283,20 @@ class Trial:
 
     # ------------------------------------------------------- one step, in order
     def _begin_step(self) -> float:
-        """The clock, the rig's step start, the human's update (at its rate)."""
+        """The clock, the rig's step start, the human's update (at its rate); whether the
+        policy is due (``_decide``). Where neither acts, the rig's step start runs through
+        the controller's torques (`RobotRig.begin_step`)."""
         steps = self._steps = self._steps + 1
-        t = self.time_s = steps * self.rig.dt
-        self.rig.begin_step()
-        if (steps - 1) % self._every == 0:
+        t = self.time_s = steps * self._dt
+        human = (steps - 1) % self._every == 0
+        decide = self._decide = self._hold is None and (steps % self._period == 0 or steps == 1)
+        self._before_done = self.rig.begin_step(not (human or decide))
+        if human:
             agent = self.agent
             self.hand.apply(agent.step(t, self._felt))
             if self._recorder and agent.behaviour != self._last_behaviour:
                 self._last_behaviour = agent.behaviour
-                self._events.append(f"behaviour:{agent.behaviour}")
+                self._event(f"behaviour:{agent.behaviour}")
         return t
 
     def _observe(self, t: float) -> Observation:
@@ -295,51 +308,60 @@ class Trial:
     def _command(self, action: Action) -> None:
         """The policy's Action to the rig; a release is latched (the rig holds the arm)."""
         self._action = action
-        command = RobotCommand(action.reference_m, action.release)
+        release = action.release
+        command = _new_command(RobotCommand, (action.reference_m, release))
         self.rig.command(command)
-        if action.release:
+        if release:
             self._hold = command
+            self._step.released()
             self.watch.released(self.time_s)
-            if self._recorder:
-                self._events.append("release")
+            self._event("release")
 
     def _end_step(self, t: float) -> None:
         """Physics, what the human feels, the ground truth, the frame, the checks, the end."""
         steps = self._steps
-        self.rig.end_step()
-        if steps % self._every == 0:
-            # What the human feels now: the agent's input at its next update.
-            self._felt = self.sense = self.hand.sense(self.object_id, t, object_geoms=self.object_geoms)
-        if self._watch_truth(t, steps):
+        self.rig.physics(self._before_done)
+        if self._prepare is not None:
+            self._prepare()
+        answer = end_step(self._step_table)  # the F/T reading, the observer, the ground truth
+        if answer < 0:
+            answer = self._step.again(answer)  # nothing done: the noise block or the buffers first
+        if answer:
+            self._watch_truth(t, answer)
+        if steps % CHECK_EVERY == 0 and self._hold is None and self.watch.knocked_out(self.data, self._tcp):
+            return self._close()  # the object knocked out of the gripper before any release
+        if self._recorder:
             self._record(steps, force=False)
-            if self._tick is not None:
-                self._tick()
-            if steps % CHECK_EVERY == 0:
-                self._check("the trial")
-            if not self.watch.ended(t, released=self._hold is not None, gave_up=self.agent.intervention):
-                return
-        self._close()
+        if self._tick is not None:
+            self._tick()
+        if steps % CHECK_EVERY == 0:
+            self._check("the trial")
+        watch, released = self.watch, self._hold is not None  # ended() is False before these three:
+        if (watch.open_time_s is not None or t >= self._max_s or (self.agent.intervention and not released)) \
+                and watch.ended(t, released=released, gave_up=self.agent.intervention):
+            self._close()
 
-    def _watch_truth(self, t: float, steps: int) -> bool:
-        """The ground truth of this step, from the contacts; False: the trial ended here
-        (the object knocked out of the gripper before any release)."""
-        watch, released = self.watch, self._hold is not None
-        if watch.touched(t, self.hand, self.object_geoms) and self._recorder:
-            self._events.append("first_contact")
-        if watch.open_time_s is None:
-            if watch.first_contact_time_s is not None and self._labels.needed(t, released):
-                # The label at the fingers' opening averages the last 20 ms of contacts,
-                # touching or not: kept over the steps that can be in it.
-                watch.labeler.update(self.data)
-            if not released and steps % CHECK_EVERY == 0 and watch.knocked_out(self.data, self.rig.state.position):
-                return False
-            if released and self.rig.let_go(self.object_geoms):
-                watch.let_go(self.data, t)
-                if self._recorder:
-                    self._events.append("fingers_open")
-        else:
+    def _watch_truth(self, t: float, answer: int) -> None:
+        """This step's ground truth as the compiled step found it (`trial.step`'s answer)."""
+        watch = self.watch
+        if answer & SENSE:  # what the human feels now: the agent's input at its next update
+            self._felt = self.sense = self.hand.sense_of(self._step.touch, answer & OTHER, self.object_id, t)
+        if answer & FIRST_CONTACT:
+            watch.first_touch(t)
+            self._event("first_contact")
+        if answer & LET_GO:
+            watch.let_go(self.data, t)
+            self._event("fingers_open")
+        elif answer & FELL:
+            watch.drop.fell(t)
+        elif answer & ON_FLOOR:
+            watch.drop.landed(t)
+        elif answer & DROP_WATCH:  # in numpy (`DropDetector.compiled`)
             watch.drop.update(self.data, t)
-        return True
+
+    def _event(self, name: str) -> None:  # what the next delivered frame lists
+        if self._recorder:
+            self._events.append(name)
 
     def _record(self, steps: int, *, force: bool) -> None:
         """This step's frame, only while a recorder listens, at the steps it reads
@@ -392,13 +414,7 @@ class Trial:
         events.clear()
 
     def _frame(self, step: int, action: Action | None, diagnostics, events: tuple[str, ...]) -> StepFrame:
-        """This step as a frozen frame (copies of everything that changes)."""
-        rig, data, watch, drop = self.rig, self.data, self.watch, self.watch.drop
-        xpos, xquat = data.xpos.copy(), data.xquat.copy()
-        robot = RobotFrame(rig.state.position.copy(), rig.target.copy(), rig.reference.copy(), rig.wrench.copy(),
-                           rig.gripper_opening_m, rig.load_n)
-        agent = self.agent
-        truth = GroundTruth(self.sense, agent.behaviour, agent.phase_name, xpos[self.object_id], xquat[self.object_id],
-                            watch.first_contact_time_s, watch.release_time_s, watch.open_time_s, drop.dropped,
-                            drop.reason, self.firm_now() if self._track_labels else None)
-        return StepFrame(step, self.time_s, self.observation, action, diagnostics, robot, truth, xpos, xquat, events)
+        """This step as a frozen frame (`trial.frame.step_frame`)."""
+        return step_frame(step, self.time_s, self.observation, action, diagnostics, events, self.rig, self.data,
+                          self.object_id, self.sense, self.agent, self.watch,
+                          self.firm_now() if self._track_labels else None)

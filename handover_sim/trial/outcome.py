@@ -31,10 +31,13 @@ from handover_sim.errors import HandoverSimError, TrialTimeout
 from handover_sim.trial.spec import TrialSettings
 from handover_sim.human.hand import HumanHand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
+from handover_sim.numba_ext import kernel
 from handover_sim.rig.robot_rig import RobotRig
+from handover_sim.robot.gripper import opens_within
 from handover_sim.trial.result import TrialResult
 
-__all__ = ["CONTACT_FORCE_N", "LabelWindow", "OBJECT_LOST_M", "OutcomeWatch", "crash_reason", "crashed"]
+__all__ = ["CONTACT_FORCE_N", "LabelWindow", "OBJECT_LOST_M", "OutcomeWatch", "crash_reason", "crashed",
+           "window_needed"]
 
 #: Human contact force on the object that counts as touching it (N).
 CONTACT_FORCE_N = 0.1
@@ -59,6 +62,7 @@ class OutcomeWatch:
         self.open_time_s: float | None = None
         self.peak_n = self.peak_up_n = self.peak_down_n = self.peak_lateral_n = 0.0
         self._grasp_point = np.zeros(3)
+        self._views: tuple | None = None
 
     # ------------------------------------------------------------------ setup
     def grasped(self, data: mujoco.MjData, tcp_m: np.ndarray) -> None:
@@ -80,16 +84,24 @@ class OutcomeWatch:
 
     def touched(self, t: float, hand: HumanHand, object_geoms: set[int]) -> bool:
         """True at the first contact (the human's force on the object > CONTACT_FORCE_N),
-        from this step's contacts."""
+        from this step's contacts (the trial's compiled step tests the same, `first_touch`)."""
         if self.first_contact_time_s is None and hand.felt_n(object_geoms) > CONTACT_FORCE_N:
-            self.first_contact_time_s = t
+            self.first_touch(t)
             return True
         return False
 
+    def first_touch(self, t: float) -> None:
+        """The first contact is at ``t``."""
+        self.first_contact_time_s = t
+
     def object_lost(self, data: mujoco.MjData, tcp_m: np.ndarray) -> bool:
         """The grasp point has left the fingers (> OBJECT_LOST_M from the TCP) without a release."""
-        grasp_point = data.xpos[self.object_id] + data.xmat[self.object_id].reshape(3, 3) @ self._grasp_point
-        return float(np.linalg.norm(grasp_point - tcp_m)) > OBJECT_LOST_M
+        views = self._views  # the object's pose in place (made once per MjData: its buffers never move)
+        if views is None or views[0] is not data:
+            views = self._views = (data, data.xpos[self.object_id], data.xmat[self.object_id].reshape(3, 3))
+        _, position, xmat = views
+        away = position + xmat @ self._grasp_point - tcp_m
+        return math.sqrt(away.dot(away)) > OBJECT_LOST_M  # np.linalg.norm's own sum, without its checks
 
     def let_go(self, data: mujoco.MjData, t: float) -> None:
         """The fingers have left the object: the firm label now, the drop watch from now."""
@@ -188,4 +200,11 @@ class LabelWindow:
         self.cap_s = settings.max_duration_s - self.margin * dt
 
     def needed(self, t: float, released: bool) -> bool:
-        return self.always or t >= self.cap_s or (released and self.rig.gripper.opens_within(self.margin))
+        return window_needed(self.always, t, self.cap_s, released, self.rig.gripper.state, self.margin)
+
+
+@kernel
+def window_needed(always: bool, t: float, cap_s: float, released: bool, gripper: np.ndarray, margin: int) -> bool:
+    """`LabelWindow.needed` (the trial's compiled step asks it too), with the gripper's
+    state vector (`robot.gripper`)."""
+    return always or t >= cap_s or (released and opens_within(gripper, margin))

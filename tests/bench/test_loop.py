@@ -24,7 +24,7 @@ def test_trials_are_the_three_methods_on_a_light_a_medium_and_a_heavy_object():
     assert [get_object(s.object).weight_class for s in specs[::3]] == ["light", "medium", "heavy"]
 
 
-def test_timer_counts_every_loop_step_and_a_bare_chunk_per_100_steps_without_moving_the_trial():
+def test_timer_counts_the_loop_and_a_bare_chunk_per_100_steps_without_moving_the_trial():
     spec = _short(loop.trial_specs()[0])
     plain = Trial(resolve_job(spec)).run()
     cost, timed = loop.measure(spec)
@@ -36,7 +36,8 @@ def test_timer_counts_every_loop_step_and_a_bare_chunk_per_100_steps_without_mov
         other = timed.to_row()[key]
         assert value == other or (isinstance(value, float) and math.isnan(value) and math.isnan(other)), key
     steps = round(timed.sim_time_s / cost.dt)
-    assert cost.loop_steps == steps - 1  # the first step's tick starts the clock
-    assert cost.bare_steps == loop.CHUNK * ((steps - 1) // loop.CHUNK) > 0
+    # The first step's tick starts the clock; each full chunk of 100 loop steps after it is
+    # timed (one clock read) and followed by 100 bare steps; the last, partial one is not.
+    assert cost.loop_steps == cost.bare_steps == loop.CHUNK * ((steps - 1) // loop.CHUNK) > 0
     loop_s, bare_s = cost.per_sim_second()
     assert loop_s > 0 and bare_s > 0

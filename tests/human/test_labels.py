@@ -94,3 +94,39 @@ def test_labeler_window_is_the_mean_of_the_last_20_ms_of_pushes():
             assert details.friction == min(r[2] for r in rows) or not np.isfinite(min(r[2] for r in rows))
             assert (details.n_thumb_contacts, details.n_finger_contacts, details.n_palm_contacts) == rows[-1][3]
     assert firm and details.squeeze_n > 1.0  # the pinch holds the 0.22 kg box
+
+
+def test_the_drop_watch_is_numpys_arithmetic_bit_for_bit():
+    """`in_hand_frame` and `drop_step` (the trial's compiled step calls them) against the
+    numpy the drop watch computed before: rot.T @ (position − grasp), np.linalg.norm of
+    its change, the peak, on random poses, with numpy's sums as probed here."""
+    from handover_sim.human.labels import D_MAX, D_REF, D_RELEASE, DROP_FELL, DROP_HELD, DROP_IDLE, drop_step, in_hand_frame
+    from handover_sim.numba_ext import SUM_NUMPY, sum3_modes
+
+    dot, gemv = sum3_modes()
+    if SUM_NUMPY in (dot, gemv):
+        pytest.skip("numpy's BLAS here sums three products in an order `sum3` does not model: the watch is numpy's")
+    rng = np.random.default_rng(8)
+    state = np.zeros(7)
+    state[D_RELEASE] = 0.0
+    peak = 0.0
+    out = np.empty(3)
+    answers = set()
+    for k in range(3000):
+        q = rng.normal(size=4)
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, q / np.linalg.norm(q))
+        rot = rot.reshape(3, 3)
+        position, grasp = rng.normal(size=3) * 0.5, rng.normal(size=3) * 0.5
+        in_hand_frame(rot, position, grasp, gemv, out)
+        assert out.tobytes() == (rot.T @ (position - grasp)).tobytes()
+        if k == 0:
+            state[D_REF:D_REF + 3] = out
+        displacement = float(np.linalg.norm(rot.T @ (position - grasp) - state[D_REF:D_REF + 3]))
+        peak = max(peak, displacement)
+        answer = drop_step(state, rot, position, grasp, 10.0, 0.6, 0.001 * k, dot, gemv)
+        assert answer == (DROP_FELL if displacement > 0.6 else DROP_HELD)
+        assert state[D_MAX] == peak
+        answers.add(answer)
+    assert answers == {DROP_FELL, DROP_HELD}
+    assert drop_step(state, rot, position, grasp, 1.0, 0.6, 2.0, dot, gemv) == DROP_IDLE  # past the settle time

@@ -14,7 +14,7 @@ from handover_sim.rig.checks import payload_rig
 from handover_sim.rig.peaks import fold_with_math_hypot, force_peaks, python_hypot
 from handover_sim.robot.command import RobotCommand
 from handover_sim.robot.controller import control_step
-from handover_sim.robot.gripper import GRIP_SIZE, gripper_step
+from handover_sim.robot.gripper import GRIP_OPEN_IN, GRIP_SIZE, gripper_step, opens_within, release_pending
 from handover_sim.robot.model import FINGER_OPEN_M, arm_kinematics
 from handover_sim.sensing.config import FTConfig, SensingConfig
 from tests.robot.blas_probe import skip_unless_openblas_order
@@ -175,6 +175,18 @@ def test_gripper_step_is_the_python_arithmetic():
         assert state[2] == (-1.0 if open_in is None else open_in)
 
 
+def test_the_gripper_release_tests_are_the_python_ones():
+    """`release_pending` and `opens_within` (the trial's compiled step asks them) as the
+    Python properties were: a count ≥ 0 pending, None (−1) opening or open."""
+    state = np.zeros(GRIP_SIZE)
+    for count in (-1.0, 0.0, 1.0, 21.0, 22.0, 23.0, 750.0):
+        state[GRIP_OPEN_IN] = count
+        open_in = None if count < 0 else int(count)
+        assert release_pending(state) == (count >= 0.0)
+        for steps in (0, 22, 1000):
+            assert opens_within(state, steps) == (open_in is None or open_in <= steps)
+
+
 def _component_step(rig):
     """One step through the components' kernels, called one by one from Python on their
     own arrays (the reference for the table's wiring)."""
@@ -200,22 +212,26 @@ def _component_step(rig):
 @pytest.mark.parametrize("ft", [FTConfig(), FTConfig(latency_s=0.004, drift_n_per_s=(0.01, 0.0, 0.02))],
                          ids=["plain", "faulty"])
 def test_compiled_step_is_the_components_kernels_one_by_one(ft):
+    """`RobotRig.step` (the controller's torques in `begin_step`'s call, ``through``) and
+    `begin_step` then `end_step` (three calls) against the components stepped one by one."""
     sensing = SensingConfig(ft=ft)
-    fast, slow = payload_rig(0.5, sensing=sensing, seed=7), payload_rig(0.5, sensing=sensing, seed=7)
+    fast, plain, slow = (payload_rig(0.5, sensing=sensing, seed=7) for _ in range(3))
     start = fast.state.position.copy()
     for k in range(1500):  # more readings than one noise block
         target = start + 0.02 * np.array([math.sin(k / 200), math.cos(k / 300) - 1, math.sin(k / 250)])
-        for rig, step in ((fast, fast.step), (slow, lambda: _component_step(slow))):
+        for rig, step in ((fast, fast.step), (plain, lambda: plain.end_step(plain.begin_step())),
+                          (slow, lambda: _component_step(slow))):
             rig.controller.set_target(target)
             if k == 600:  # the fingers start to open 0.75 s later
                 rig.gripper.open(rig.data)
             step()
-        for a, b in ((fast.data.qpos, slow.data.qpos), (fast.data.qvel, slow.data.qvel),
-                     (fast.data.ctrl, slow.data.ctrl), (fast.observer.force, slow.observer.force),
-                     (fast.ft.wrench, slow.ft.wrench), (fast.controller.reference, slow.controller.reference),
-                     (fast.state.twist, slow.state.twist)):
-            assert np.array_equal(a, b), k
-    assert fast.ft.readings == slow.ft.readings and fast.gripper.is_open
+        for rig in (fast, plain):
+            for a, b in ((rig.data.qpos, slow.data.qpos), (rig.data.qvel, slow.data.qvel),
+                         (rig.data.ctrl, slow.data.ctrl), (rig.observer.force, slow.observer.force),
+                         (rig.ft.wrench, slow.ft.wrench), (rig.controller.reference, slow.controller.reference),
+                         (rig.state.twist, slow.state.twist)):
+                assert np.array_equal(a, b), k
+    assert fast.ft.readings == plain.ft.readings == slow.ft.readings and fast.gripper.is_open
 
 
 def test_observation_copies_what_changes_and_shares_read_only_what_does_not(rig):

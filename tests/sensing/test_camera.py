@@ -89,3 +89,24 @@ def test_camera_dropout_one_keeps_the_view_before_the_trial():
     camera.reset(0.0, np.array([0.5, 0.0, 1.0]))
     seen = run_camera(camera, 1.0, lambda t: np.array([t, 0.0, 0.0]))
     assert all(np.array_equal(p, [0.5, 0.0, 1.0]) for _, p in seen)
+
+
+def test_update_changes_nothing_before_the_next_event():
+    """Between captures and deliveries `update` changes nothing (the trial skips it until
+    `next_event_s`): skipping it gives the same estimates and the same noise stream."""
+    config = CameraConfig(dropout_prob=0.2)
+    every, due = (HandCamera(config, np.random.default_rng(3)) for _ in range(2))
+    for camera in (every, due):
+        camera.reset(0.0, np.zeros(3))
+    skipped = 0
+    for i in range(1, 3001):
+        t, p = i * 0.001, np.array([i * 0.001, 0.0, 0.0])
+        before = every.next_event_s
+        seen = every.update(t, p)
+        if t + 1e-9 < before:
+            assert seen is every.estimate and every.next_event_s == before
+        got = due.update(t, p) if t + 1e-9 >= due.next_event_s else due.estimate
+        skipped += t + 1e-9 < due.next_event_s
+        assert np.array_equal(got, seen)
+    assert skipped > 2000 and every.lost_frames == due.lost_frames > 0
+    assert every.rng.random() == due.rng.random()

@@ -102,7 +102,7 @@ def test_policy_rate_and_label_window_change_no_number(monkeypatch, method, obj,
     fast = _row(Trial(resolve_job(spec)))
     assert fast["outcome"] in ("success", "premature_release"), fast["reason"]
     monkeypatch.setattr(loop, "step_period", lambda policy, dt: 1)
-    monkeypatch.setattr(loop.LabelWindow, "needed", lambda self, t, released: True)
+    monkeypatch.setattr(loop.Trial, "_wants_labels", staticmethod(lambda recorder: True))  # the window: always
     slow = _row(Trial(resolve_job(spec)))
     assert fast == slow
 
