@@ -83,6 +83,8 @@ def _capture(value: Any, memo: dict[int, Any]) -> tuple:
         return (_COPY, copy.deepcopy(value))
     if isinstance(value, (type, types.FunctionType, types.MethodType, types.BuiltinFunctionType)):
         return (_REF,)  # behaviour, not state (a bound method is built by the trial's own __init__)
+    if callable(value) and type(value).__module__.startswith("numba"):
+        return (_REF,)  # a compiled kernel (numba dispatcher) the rig calls: behaviour too
     if type(value).__module__.startswith("mujoco"):
         raise TypeError(f"a set-up snapshot cannot copy a {type(value).__qualname__} held by the rig")
     if type(value).__module__.startswith("handover_sim") and (hasattr(value, "__dict__") or _slots(value)):
