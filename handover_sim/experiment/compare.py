@@ -5,7 +5,9 @@ result, and how a change meant to move results lists the trials it moved."""
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -76,4 +78,29 @@ def only_methods(tables: list[pd.DataFrame], methods: list[str] | None) -> list[
 
 
 def _table(directory: str) -> pd.DataFrame:
-    return sweep_table(directory) if is_sweep_folder(directory) else RunFolder(directory).load()
+    table = sweep_table(directory) if is_sweep_folder(directory) else RunFolder(directory).load()
+    return inside_run_relative(table, directory)
+
+
+#: How a path inside the compared run folder is written for the comparison.
+RUN_PREFIX = "<run>/"
+
+
+def inside_run_relative(table: pd.DataFrame, directory: str) -> pd.DataFrame:
+    """Paths of files inside the run folder (a sweep's drawn cohorts, in the `population`
+    column) written as ``<run>/…``, so that the same sweep run into two folders compares
+    equal; every other value as it is."""
+    roots = {str(Path(directory)) + os.sep, str(Path(directory).resolve()) + os.sep}
+
+    def relative(value: Any) -> Any:
+        if isinstance(value, str):
+            for root in roots:
+                if value.startswith(root):
+                    return RUN_PREFIX + value[len(root):]
+        return value
+
+    table = table.copy()
+    for column in table.columns:
+        if table[column].dtype == object or pd.api.types.is_string_dtype(table[column]):
+            table[column] = table[column].map(relative)
+    return table

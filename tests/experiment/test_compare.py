@@ -39,3 +39,19 @@ def test_command_exit_codes(tmp_path, capsys):
     assert "IDENTICAL: 2 trials" in capsys.readouterr().out
     assert main(["compare", str(tmp_path / "one"), str(tmp_path / "other")]) == 1
     assert "a: success → premature_release" in capsys.readouterr().out
+
+
+def test_paths_inside_the_run_folder_compare_relative_to_it(tmp_path):
+    """The same sweep run into two folders: its cohort files' paths differ only by the
+    folder, and compare as equal; a path outside the folder still counts."""
+    from handover_sim.experiment.compare import inside_run_relative
+
+    def table(run, outside="scenarios/population.toml"):
+        return pd.DataFrame({"trial_id": ["a", "b"], "population": [f"{run}/cohorts/p000.toml", outside]})
+
+    first = inside_run_relative(table(tmp_path / "one"), str(tmp_path / "one"))
+    second = inside_run_relative(table(tmp_path / "two"), str(tmp_path / "two"))
+    assert first["population"][0] == "<run>/cohorts/p000.toml"
+    assert compare_tables(first, second).identical
+    third = inside_run_relative(table(tmp_path / "two", outside="scenarios/other.toml"), str(tmp_path / "two"))
+    assert [(t, c) for t, c, _, _ in compare_tables(first, third).cells] == [("b", "population")]
