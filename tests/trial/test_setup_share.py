@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import contextlib
 
-import mujoco
 import numpy as np
 import pandas as pd
 import pytest
