@@ -157,6 +157,10 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="parent-watch").start()
 
 
+#: How long a broken one-worker pool's manager thread gets to reap its dead worker (s).
+MANAGER_JOIN_S = 5.0
+
+
 class ProcessExecutor:
     """A local process pool with at most `IN_FLIGHT_PER_WORKER × workers` jobs queued.
 
@@ -227,8 +231,15 @@ class ProcessExecutor:
                         continue
                     yield future.result()
                 if (broken or pool._broken) and not inflight:
-                    for process in processes.values() if workers == 1 else ():  # alone: wait for its code
-                        process.join(timeout=1.0)
+                    if workers == 1:  # alone: wait for its exit code
+                        # The pool's manager thread reaps the dead worker too; where its
+                        # waitpid wins, ours sees none (ECHILD) until the thread has stored
+                        # the code: let it finish first (it has one dead process to join).
+                        manager = getattr(pool, "_executor_manager_thread", None)
+                        if manager is not None:
+                            manager.join(timeout=MANAGER_JOIN_S)
+                        for process in processes.values():
+                            process.join(timeout=1.0)
                     codes = [p.exitcode for p in processes.values() if p.exitcode not in (None, 0)]
                     self._last_exit = codes[0] if codes else "unknown"
                     return broken
