@@ -28,10 +28,10 @@ import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from pathlib import Path
 from typing import Callable, Iterable, Iterator, Literal, Protocol, TypeVar
 
 from handover_sim.errors import ConfigError
+from handover_sim.experiment import ray_reaper
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -347,7 +347,7 @@ class RayExecutor:
         # "local": always a new instance of our own, also where a Ray that ended without
         # `ray stop` left its address file behind (joining that fails).
         # The reaper first: it lists the instance's processes as they start.
-        self._reaper = _start_reaper()
+        self._reaper = ray_reaper.start()
         try:
             ray.init(address="local", num_cpus=self.workers, include_dashboard=False)
         except BaseException:
@@ -362,23 +362,9 @@ class RayExecutor:
             return
         reaper.stdin.close()
         try:
-            reaper.wait(timeout=REAPER_WAIT_S)
+            reaper.wait(timeout=ray_reaper.WAIT_S)
         except subprocess.TimeoutExpired:
             reaper.kill()
-
-
-#: How long the end of a run waits for the reaper to stop the instance's leftovers (s).
-REAPER_WAIT_S = 10.0
-
-
-def _start_reaper() -> subprocess.Popen | None:
-    """The watchdog of a local Ray instance (`ray_reaper.py`: stops the node's agents
-    when this process ends, also by ``kill -9``); Linux only."""
-    if not sys.platform.startswith("linux"):
-        return None
-    script = Path(__file__).with_name("ray_reaper.py")
-    return subprocess.Popen([sys.executable, "-I", str(script), str(os.getpid())], stdin=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 #: A host name or IP address in `--address HOST:PORT`.

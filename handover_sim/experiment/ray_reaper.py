@@ -25,6 +25,7 @@ import os
 import re
 import select
 import signal
+import subprocess
 import sys
 import time
 
@@ -131,6 +132,20 @@ def watch(driver: int, stdin_fd: int = 0, scan_s: float = SCAN_S) -> list[int]:
             if pid != me and _is_ray(pid):
                 known[pid] = start
     return reap(known)
+
+
+#: How long the end of a run waits for the reaper to stop the instance's leftovers (s).
+WAIT_S = 10.0
+
+
+def start() -> "subprocess.Popen | None":
+    """Start this script as the watchdog of this process's local Ray instance (for
+    `RayExecutor`; its input is the pipe the caller holds); None where not Linux."""
+    if not sys.platform.startswith("linux"):
+        return None
+    return subprocess.Popen([sys.executable, "-I", os.path.abspath(__file__), str(os.getpid())],
+                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
 
 
 def main(argv: list[str]) -> int:
