@@ -35,21 +35,23 @@ SCAN_S = 1.0
 GRACE_S = 2.0
 
 
+def _stat(pid: int | str) -> list[bytes] | None:
+    """The fields of /proc/PID/stat after the command name (which may hold spaces and
+    parentheses): state, ppid, …, the start time at index 19 (field 22); None: gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return stat[stat.rindex(b")") + 2:].split()
+
+
 def _processes() -> dict[int, tuple[int, int]]:
     """Every process: pid → (parent pid, start time in clock ticks since boot)."""
     out: dict[int, tuple[int, int]] = {}
     for name in os.listdir("/proc"):
-        if not name.isdigit():
-            continue
-        try:
-            with open(f"/proc/{name}/stat", "rb") as f:
-                stat = f.read()
-        except OSError:
-            continue
-        # Fields after the command name (which may hold spaces and parentheses):
-        # state, ppid, …; the start time is field 22 of the line.
-        rest = stat[stat.rindex(b")") + 2:].split()
-        out[int(name)] = (int(rest[1]), int(rest[19]))
+        if name.isdigit() and (rest := _stat(name)) is not None:
+            out[int(name)] = (int(rest[1]), int(rest[19]))
     return out
 
 
@@ -83,12 +85,8 @@ def _is_ray(pid: int) -> bool:
 
 def _same(pid: int, start: int) -> bool:
     """`pid` still names the process that started at `start` (not a reused PID)."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            stat = f.read()
-    except OSError:
-        return False
-    return int(stat[stat.rindex(b")") + 2:].split()[19]) == start
+    rest = _stat(pid)
+    return rest is not None and int(rest[19]) == start
 
 
 def reap(known: dict[int, int], grace_s: float = GRACE_S) -> list[int]:

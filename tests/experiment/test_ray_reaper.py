@@ -36,12 +36,8 @@ DRIVER = textwrap.dedent("""
 
 def _alive(pid: int) -> bool:
     """Running (a zombie waiting for init to reap it counts as gone)."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            stat = f.read()
-    except OSError:
-        return False
-    return stat[stat.rindex(b")") + 2:].split()[0] != b"Z"
+    rest = reaper_module._stat(pid)
+    return rest is not None and rest[0] != b"Z"
 
 
 def _cmdline(pid: int) -> bytes:
