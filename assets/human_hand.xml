@@ -27,6 +27,11 @@
   Joint damping 10 N·s/m sets the free closing speed v = F / 10 (1 N → 0.1 m/s).
   The thumb pushes with F against the two finger pads, which share it (F/2 each).
 
+  Pinch. This file is the whole hand. For a receiver band shorter than 19.5 mm the hand
+  is compiled as a fingertip pinch (handover_sim/human/hand_model.py::shape_for_pinch):
+  thumb pad narrowed to ±9 mm, the index pad moved level with it (z = 0), the middle
+  pad without contacts, undrawn, its motor only opening.
+
   Contacts. Hand collision geoms have contype 2 / conaffinity 1: they touch the object,
   the robot and the floor (contype 1) but not each other.
 -->

@@ -15,11 +15,8 @@ import math
 
 import numpy as np
 
-from handover_sim.human.hand_model import PALM_FACE_OFFSET_M, PALM_HALF_HEIGHT_M
+from handover_sim.human.hand_model import PALM_FACE_OFFSET_M, PALM_HALF_HEIGHT_M, grasp_kind, stack_half_height_m, top_clearance_m
 from handover_sim.human.hand import HumanSense
-
-# Finger pads extend ±0.0195 m in z around the grasp centre (assets/human_hand.xml).
-PAD_HALF_HEIGHT_M = 0.0195
 #: Wrist angles of the palm facing the object's front face (−x).
 PALM_FORWARD = np.zeros(3)
 #: Direction of a press into the object's front face.
@@ -96,6 +93,11 @@ class AimGeometry:
 
 def grasp_band(obj) -> tuple[float, float]:
     """Heights of the grasp centre (object frame) that keep the pads in the object's
-    receiver band ``obj.human_z_m``."""
+    receiver band ``obj.human_z_m``: the centre at least a quarter of the closing pads'
+    height above the band's bottom, their top inside the band (the pads of the band's
+    grasp, `hand_model.grasp_kind`). Where the two cross (a band shorter than 1.5 half
+    heights) the top wins: the pads stay clear of the robot's fingers above."""
     lo, hi = obj.human_z_m
-    return lo + 0.5 * PAD_HALF_HEIGHT_M, hi - PAD_HALF_HEIGHT_M
+    kind = grasp_kind(lo, hi)
+    half = stack_half_height_m(kind)
+    return lo + 0.5 * half, hi - half - top_clearance_m(kind)

@@ -45,6 +45,50 @@ FINGER_DAMPING_N_S_PER_M = 10.0
 #: Pad travel from open to the grasp centre; inner faces at ±(travel − q) (m).
 PAD_TRAVEL_M = 0.085
 
+# The two grasps of the hand (docs/human.md §1). A whole-hand grasp closes the thumb
+# against the index and middle finger pads stacked above and below the grasp centre; a
+# person takes a short object (a tuna can, a puck, a walnut held above its equator by
+# the robot) with a fingertip pinch instead, thumb tip against index fingertip, the
+# other fingers curled out of the way. Which one is chosen from the receiver's band
+# (`grasp_kind`), once per trial: the hand is compiled in that shape (`load_hand_spec`).
+GraspKind = Literal["whole", "pinch"]
+GRASP_KINDS: tuple[str, ...] = ("whole", "pinch")
+#: Half height of the whole hand's pad stack about the grasp centre (m): the finger pads
+#: reach 1.5–19.5 mm above and below it, the thumb ±11 mm.
+WHOLE_HALF_HEIGHT_M = 0.0195
+#: Half height of the pinch's fingertips (m): thumb and index pads 18 mm tall, level with
+#: each other about the grasp centre. Not in the paper: 18 mm is the index pad's own
+#: height (an adult index finger's width, 16–20 mm), the thumb's 22 mm pad narrowed to it
+#: so the two tips oppose each other over their whole height.
+PINCH_HALF_HEIGHT_M = 0.009
+#: How far below the receiver band's top the pinch keeps its fingertips (m). Not in the
+#: paper: a band's top is where the robot's fingers begin (a generated shape's is the
+#: Franka finger link's lower edge, 2 mm below its pad), and the robot's reach moves the
+#: object by millimetres as it follows the hand; fingertips placed flush against it
+#: closed on the robot's fingers (receiver check, can 3 of 4 and puck 2 of 4 taken flush;
+#: 4 and 3 of 4 with 3 mm; 6 mm took no more). The whole hand keeps none: it is unchanged.
+PINCH_CLEARANCE_M = 0.003
+
+
+def grasp_kind(z_lo_m: float, z_hi_m: float) -> GraspKind:
+    """The grasp a person uses on a receiver band [z_lo, z_hi] (object frame, m): the
+    whole hand when the band holds the grasp centre with the stack's top at the band's
+    top (the band at least a half stack, 19.5 mm, tall: the thumb then has at least half
+    its pad on the object, and at worst the lower finger pad hangs below it, as on the
+    Rubik's cube's 28.5 mm), else the fingertip pinch. The shortest catalogue band is
+    28.5 mm, so only shapes shorter than the catalogue's meet the pinch."""
+    return "whole" if z_hi_m - z_lo_m >= WHOLE_HALF_HEIGHT_M else "pinch"
+
+
+def top_clearance_m(kind: GraspKind) -> float:
+    """Gap the grasp of ``kind`` keeps between its pads' top and the band's top (m)."""
+    return PINCH_CLEARANCE_M if kind == "pinch" else 0.0
+
+
+def stack_half_height_m(kind: GraspKind) -> float:
+    """Half height of the pads that close on the object in a grasp of ``kind`` (m)."""
+    return PINCH_HALF_HEIGHT_M if kind == "pinch" else WHOLE_HALF_HEIGHT_M
+
 
 def hand_mjcf():
     """The standalone hand + arm model."""
@@ -65,17 +109,22 @@ class HandParams:
     shoulder_pos_m: tuple[float, float, float]
     #: Hand rest position (grasp centre at q = 0) minus the shoulder (m).
     rest_offset_m: tuple[float, float, float]
+    #: The hand's shape for this trial's object (`grasp_kind`).
+    grasp: GraspKind = "whole"
 
     def __post_init__(self) -> None:
         for name in ("stiffness_n_per_m", "damping_ratio", "rot_stiffness_nm_per_rad"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"HandParams.{name} must be > 0, got {v}")
+        if self.grasp not in GRASP_KINDS:
+            raise ValueError(f"HandParams.grasp must be one of {', '.join(GRASP_KINDS)}, got {self.grasp!r}")
 
     @classmethod
-    def from_profile(cls, profile, handover_point_m) -> "HandParams":
+    def from_profile(cls, profile, handover_point_m, *, grasp: GraspKind = "whole") -> "HandParams":
         """From a ``ParticipantProfile``; the shoulder is placed relative to the
-        handover point (the announced object location, world, m)."""
+        handover point (the announced object location, world, m); ``grasp``: the
+        hand's shape for the object (`grasp_kind`)."""
         shoulder = np.asarray(handover_point_m, float) + np.asarray(profile.placement.shoulder_offset_m)
         return cls(
             stiffness_n_per_m=profile.arm.stiffness_n_per_m,
@@ -83,6 +132,7 @@ class HandParams:
             rot_stiffness_nm_per_rad=profile.arm.rot_stiffness_nm_per_rad,
             shoulder_pos_m=tuple(float(c) for c in shoulder),
             rest_offset_m=profile.placement.rest_offset_m,
+            grasp=grasp,
         )
 
 
@@ -97,6 +147,8 @@ def load_hand_spec(params: HandParams | None = None) -> mujoco.MjSpec:
     spec = mujoco.MjSpec.from_file(str(hand_mjcf()))
     if params is None:
         return spec
+    if params.grasp == "pinch":
+        shape_for_pinch(spec)
     spec.body("base").pos = list(params.shoulder_pos_m)
     spec.body("arm_x").pos = list(params.rest_offset_m)
     inertia = joint_inertia(spec.compile())
@@ -105,6 +157,27 @@ def load_hand_spec(params: HandParams | None = None) -> mujoco.MjSpec:
         kv = params.damping_ratio * 2.0 * math.sqrt(kp * inertia[name])
         spec.actuator(name).set_to_position(kp=kp, kv=kv)
     return spec
+
+
+def shape_for_pinch(spec: mujoco.MjSpec, prefix: str = "") -> None:
+    """Shape the hand for a fingertip pinch (`grasp_kind`): the thumb pad narrowed to
+    `PINCH_HALF_HEIGHT_M` about the grasp centre, the index pad moved level with it (its
+    own height is already the fingertip's), and the middle finger curled out of the
+    way: its pad touches nothing, is not drawn, and can only open (its motor's range
+    ≤ 0 N, so it stays at its open stop; the agent's grip then goes to the index pad
+    alone, `HumanAgent.pad_forces`). Masses and joints are unchanged."""
+    for name in ("thumb_pad", "thumb_visual"):
+        geom = spec.geom(prefix + name)
+        geom.size = [geom.size[0], geom.size[1], PINCH_HALF_HEIGHT_M]
+    index = spec.body(prefix + "index")
+    index.pos = [index.pos[0], index.pos[1], 0.0]
+    middle = spec.geom(prefix + "middle_pad")
+    middle.contype = middle.conaffinity = 0
+    visual = spec.geom(prefix + "middle_visual")
+    visual.rgba = [visual.rgba[0], visual.rgba[1], visual.rgba[2], 0.0]
+    motor = spec.actuator(prefix + "middle")
+    motor.ctrlrange = [motor.ctrlrange[0], 0.0]
+    motor.forcerange = [motor.forcerange[0], 0.0]
 
 
 def joint_inertia(model: mujoco.MjModel, prefix: str = "") -> dict[str, float]:

@@ -18,6 +18,7 @@ import numpy as np
 
 from handover_sim.human.aim import grasp_band
 from handover_sim.human.behaviours import AgentConstants
+from handover_sim.human.hand_model import GraspKind, grasp_kind
 from handover_sim.human.primitives import get_primitive, primitives
 from handover_sim.human.profile import ParticipantProfile
 from handover_sim.physics import GRAVITY_M_PER_S2  # the person expects the object's weight under it
@@ -41,6 +42,11 @@ class ObjectFacts:
     human_z_m: tuple[float, float]
     #: Half of the object's bounding box (object frame, m): what the open hand must clear.
     half_size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def grasp(self) -> GraspKind:
+        """The person's grasp for this band: the whole hand or a fingertip pinch."""
+        return grasp_kind(*self.human_z_m)
 
     @classmethod
     def from_spec(cls, spec: Any) -> "ObjectFacts":

@@ -119,9 +119,10 @@ def receiver_room_m() -> float:
     the hand aims its grasp centre at least ¼ of its pad stack above the band's bottom
     and keeps the stack's top half inside the band (`handover_sim.human.aim.grasp_band`),
     so a band shorter than 1.5 half stacks (29 mm for the 39 mm stack) makes the pads
-    close across the gripper's fingers above it (the receiver never takes the object:
-    on the 5 cm bun at 0.7 of its height, pilot X02's index pad met the robot's left
-    finger 98 times in 15 s and no pad touched the bun)."""
+    close across the gripper's fingers above it (on the 5 cm bun at 0.7 of its height,
+    pilot X02's index pad met the robot's left finger 98 times in 15 s and no pad
+    touched the bun). Below half a stack (19.5 mm) the person pinches with the
+    fingertips instead (`handover_sim.human.hand_model.grasp_kind`)."""
     return 1.5 * HAND_PAD_HALF_HEIGHT_M
 
 

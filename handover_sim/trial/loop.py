@@ -45,20 +45,19 @@ import numpy as np
 from handover_sim.errors import SimulationError
 from handover_sim.human.agent import HumanAgent
 from handover_sim.human.hand import HumanHand, HumanSense
-from handover_sim.human.hand_model import HandParams, add_human_hand
 from handover_sim.human.labels import DropDetector, FirmGraspLabeler
-from handover_sim.objects import add_object_body
 from handover_sim.objects.geometry import human_grasp_box
 from handover_sim.policy.interface import GroundTruthNow, step_period
 from handover_sim.robot.command import RobotCommand
 from handover_sim.rig.robot_rig import RobotRig
-from handover_sim.robot.scene import compile_spec, grasp_rotations, scene_spec
+from handover_sim.robot.scene import grasp_rotations
 from handover_sim.robot.start_pose import solve_posture
 from handover_sim.sensing.observation import Action, Observation
 from handover_sim.trial.frame import Recorder, StepFrame, TrialInfo, step_frame
 from handover_sim.trial.job import TrialJob
 from handover_sim.trial.outcome import LabelWindow, OutcomeWatch
 from handover_sim.trial.result import TrialResult
+from handover_sim.trial.scene import trial_model
 from handover_sim.trial.setup_share import SetupShare
 from handover_sim.trial.step import (DROP_WATCH, FELL, FIRST_CONTACT, LET_GO, ON_FLOOR, OTHER, SENSE, TrialStep,
                                      check_state, end_step)
@@ -100,11 +99,8 @@ class Trial:
         self.profile = job.participant
         self.policy = job.make_policy()
 
-        scene = scene_spec()
-        add_object_body(scene.worldbody, self.object)
-        handover_point = np.asarray(self.settings.start_pose.center_m)
-        add_human_hand(scene, HandParams.from_profile(self.profile, handover_point))
-        self.model = compile_spec(scene, label=f"trial {job.trial_id}")
+        self.model = trial_model(self.object, self.profile, self.settings.start_pose.center_m,
+                                 label=f"trial {job.trial_id}")
         self.data = mujoco.MjData(self.model)
         # The rig takes the job's robot settings (gripper latency, reach, operational
         # box) and sensing (noise, faults, gains).

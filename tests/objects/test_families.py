@@ -65,7 +65,18 @@ def test_a_family_leaves_the_persons_hand_room_below_the_pads_where_the_gripper_
 
 
 def test_the_hand_stack_the_generator_plans_with_is_the_agents():
-    from handover_sim.human.aim import PAD_HALF_HEIGHT_M
+    from handover_sim.human.hand_model import WHOLE_HALF_HEIGHT_M
     from handover_sim.objects.families import HAND_PAD_HALF_HEIGHT_M
 
-    assert HAND_PAD_HALF_HEIGHT_M == PAD_HALF_HEIGHT_M
+    assert HAND_PAD_HALF_HEIGHT_M == WHOLE_HALF_HEIGHT_M
+
+
+@pytest.mark.parametrize("family", FAMILIES, ids=lambda f: f.name)
+def test_the_shapes_too_short_for_the_whole_hand_are_pinched(family):
+    """The can, the puck and the 4 cm ball leave less than the whole hand's half stack
+    below the gripper: the person pinches them (`hand_model.grasp_kind`); the rest, and
+    every catalogue object, take the whole hand."""
+    from handover_sim.human.plan import ObjectFacts
+
+    grasp = ObjectFacts.from_spec(get_object(str(SHAPES / f"{family.name}.toml"))).grasp
+    assert grasp == ("pinch" if family.name in ("sphere_40", "can_72x35", "puck_60x25") else "whole")

@@ -97,9 +97,17 @@ class FirmGrasp(Primitive):
             state, target = v.regulated(state, sense.palm_n, dt)
             if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
                 # The pads closed on something that is not the object (the robot's
-                # fingers above the receiver's part): open and grasp a step lower.
+                # fingers above the receiver's part): open and grasp a step lower, not below
+                # the band's lowest grasp centre. A pinch's floor is its band's lower end
+                # or, on a band too short for the tips, the top one (lowering never raises
+                # it into the robot's fingers). The whole hand keeps the band's lower
+                # limit even where that lies above the top one, which lifts its retry on
+                # the Rubik's cube (0.75 mm) and the bun (4.75 mm, onto the equator); the
+                # pinch's rule there would move 15 paper trials (docs/human.md §3).
+                lo, hi = v.band()
+                floor = lo if v.obj.grasp == "whole" else min(lo, hi)
                 goal = state.base.copy()
-                goal[2] = max(goal[2] - 0.5 * c.grope_step_m, v.aim.pos[2] + v.band()[0])
+                goal[2] = max(goal[2] - 0.5 * c.grope_step_m, v.aim.pos[2] + floor)
                 return Command(press=state, target=target, pads=-c.open_force_n, wide_open=True, goal=goal,
                                phase=Phase.CENTRE)
             if sense.thumb_n > thr and sense.finger_n > thr:
