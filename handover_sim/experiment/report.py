@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from handover_sim import paths
 from handover_sim.errors import ConfigError, HandoverSimError
 from handover_sim.experiment.document import Bullets, Figure, Section, Table, to_markdown, write_html
 from handover_sim.experiment.headroom import diagnostic_methods, headroom, headroom_sections
@@ -132,10 +134,25 @@ def method_summaries(table: pd.DataFrame) -> dict[str, Any]:
     return methods
 
 
+def object_label(value: Any) -> Any:
+    """How the report names an object: a catalogue name as it is; an object file inside the
+    project relative to it (``objects/shapes/bun_70x50.toml``, the same from any checkout,
+    instead of ``/home/…/experiments/../objects/…``); any other path as it is."""
+    text = str(value)
+    if not text.lower().endswith(".toml") or not os.path.isabs(text):
+        return value
+    try:
+        return Path(os.path.normpath(text)).relative_to(paths.ROOT).as_posix()
+    except ValueError:
+        return text
+
+
 def summarise(table: pd.DataFrame) -> dict[str, Any]:
     """Everything the report shows, as plain data (the `--json` output)."""
     if not len(table):
         raise ConfigError("no trials in the results table yet")
+    if "object" in table:
+        table = table.assign(object=table["object"].map(object_label))
     valid = table[table["outcome"] != "sim_error"]
     # Diagnostics (the oracle) apart from the compared methods: never ranked or paired.
     diagnostics = diagnostic_methods(table)

@@ -195,3 +195,17 @@ def test_a_no_release_at_the_cap_is_not_called_a_give_up():
     gave_up = pd.Series({**cap, "intervention": True,
                          "reason": "participant requested intervention (patience exceeded)"})
     assert explain(gave_up) == "grasped, but no release before the participant's patience ran out"
+
+
+def test_object_files_inside_the_project_are_named_relative_to_it():
+    """A user's object files read the same from any checkout: the by-object breakdown names
+    ``objects/shapes/bun_70x50.toml``, not the absolute path the trial table holds."""
+    from handover_sim import paths
+
+    table = _table()
+    inside = str(paths.ROOT / "experiments" / ".." / "objects" / "shapes" / "bun_70x50.toml")
+    table.loc[table["object"] == "o1", "object"] = inside
+    table.loc[table["object"] == "o2", "object"] = "/elsewhere/lemon.toml"
+    breakdown = summarise(table)["breakdown"]["object"]
+    assert "objects/shapes/bun_70x50.toml" in breakdown and inside not in breakdown
+    assert "/elsewhere/lemon.toml" in breakdown and "o3" in breakdown  # outside: as given; names kept
