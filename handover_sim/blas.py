@@ -12,8 +12,10 @@ package asks OpenBLAS for its Haswell kernel, `PINNED_CORETYPE`, by setting
 module first, and worker processes (the process pool, a local Ray instance) inherit the
 variable. It changes nothing where:
 - ``OPENBLAS_CORETYPE`` is already set (the user's choice wins);
-- numpy was imported before handover_sim (the kernel is chosen then; `handover-sim
-  reference env` shows the one in use, and the reference check reports a difference);
+- numpy was imported before handover_sim (the kernel is chosen then): a RuntimeWarning
+  says so unless the loaded kernel is the pinned one anyway (`warn_if_unpinned`);
+  `handover-sim reference env` shows the one in use, and the reference check reports a
+  difference;
 - the CPU is not x86-64 or lacks AVX2/FMA, or /proc/cpuinfo cannot be read (not Linux):
   OpenBLAS's own choice stands, and results may differ from the references in the
   4th digit of forces and by milliseconds of event times.
@@ -54,14 +56,41 @@ def pin_kernel(environ=os.environ, modules=sys.modules, machine: str | None = No
     runs it; the kernel asked for (the user's own setting, if any), or None."""
     if "OPENBLAS_CORETYPE" in environ:
         return environ["OPENBLAS_CORETYPE"]
-    if "numpy" in modules:
-        return None
     if (machine or platform.machine()).lower() not in ("x86_64", "amd64"):
         return None
     if not REQUIRED_FLAGS <= (cpu_flags() if flags is None else flags):
         return None
+    if "numpy" in modules:
+        warn_if_unpinned()
+        return None
     environ["OPENBLAS_CORETYPE"] = PINNED_CORETYPE
     return PINNED_CORETYPE
+
+
+def loaded_kernels() -> list[str] | None:
+    """The kernels of the OpenBLAS libraries loaded now (threadpoolctl's 'architecture';
+    None where threadpoolctl is not installed)."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return None
+    return [str(i.get("architecture")) for i in threadpool_info() if i.get("internal_api") == "openblas"]
+
+
+def warn_if_unpinned(kernels: list[str] | None = None) -> bool:
+    """numpy came first, so the pin cannot act: warn (RuntimeWarning) unless every loaded
+    OpenBLAS already runs `PINNED_CORETYPE`; whether it warned."""
+    kernels = loaded_kernels() if kernels is None else kernels
+    if kernels is not None and all(k.lower() == PINNED_CORETYPE.lower() for k in kernels):
+        return False
+    import warnings
+
+    found = ", ".join(kernels) if kernels else "unknown"
+    warnings.warn(f"numpy was imported before handover_sim, so OpenBLAS kept its own kernel ({found}) instead "
+                  f"of {PINNED_CORETYPE}, the references' (handover_sim/blas.py): trial results may differ from "
+                  f"experiments/reference/ in the last digits. Import handover_sim before numpy, or set "
+                  f"OPENBLAS_CORETYPE={PINNED_CORETYPE} in the environment.", RuntimeWarning, stacklevel=2)
+    return True
 
 
 #: The kernel asked for at import (None: OpenBLAS's own choice).
