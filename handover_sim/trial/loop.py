@@ -136,8 +136,7 @@ class Trial:
         self._felt: HumanSense | None = None
         self._step: TrialStep | None = None  # the compiled step after physics (at the first `advance`)
         self._decide = self._before_done = False
-        self._dt, self._max_s, self._camera, self._tcp = (self.rig.dt, self.settings.max_duration_s, self.rig.camera,
-                                                          self.rig.state.position)  # the TCP: a view into data
+        self._dt, self._camera, self._tcp = self.rig.dt, self.rig.camera, self.rig.state.position  # TCP: a view
 
     @property
     def labeler(self) -> FirmGraspLabeler:
@@ -332,9 +331,7 @@ class Trial:
             self._tick()
         if steps % CHECK_EVERY == 0:
             self._check("the trial")
-        watch, released = self.watch, self._hold is not None  # ended() is False before these three:
-        if (watch.open_time_s is not None or t >= self._max_s or (self.agent.intervention and not released)) \
-                and watch.ended(t, released=released, gave_up=self.agent.intervention):
+        if self.watch.ended(t, released=self._hold is not None, gave_up=self.agent.intervention):
             self._close()
 
     def _watch_truth(self, t: float, answer: int) -> None:

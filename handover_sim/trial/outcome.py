@@ -54,6 +54,7 @@ class OutcomeWatch:
         self.result = result
         self.object_id = object_id
         self.settings = settings
+        self._max_s = settings.max_duration_s  # read every step (`ended`)
         self.labeler = FirmGraspLabeler(model, object_id, hand)
         self.drop = DropDetector(model, object_id, hand, settle_s=settings.settle_after_release_s)
         self.first_contact_time_s: float | None = None
@@ -127,7 +128,10 @@ class OutcomeWatch:
     def ended(self, t: float, *, released: bool, gave_up: bool) -> bool:
         """Whether the trial ends after this step: settled after the let-go, the
         participant's give-up before a release (intervention), or the cap (a release the
-        cap cut short is judged as it stands, `decide`)."""
+        cap cut short is judged as it stands, `decide`). The loop asks every step; the
+        first test is the cheap one (none of the three can hold before it)."""
+        if self.open_time_s is None and t < self._max_s and (released or not gave_up):
+            return False
         if self.settled(t):
             return True
         result = self.result
