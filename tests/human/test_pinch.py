@@ -124,3 +124,29 @@ def test_a_firm_grasping_receiver_pinches_the_short_can_and_takes_it():
     assert result.outcome == "success", (result.outcome, result.reason)
     assert firm_at is not None and min(firm_at) > 0.5
     assert max(middle_n) == 0.0
+
+
+def test_a_pinch_retry_aims_at_the_object_where_it_is_felt_now():
+    """Pilot X04 on the 4 cm ball (its oracle trial of experiments/shapes.toml, seed
+    2180247451665723552): after the palm's touch the robot's reach lowered the ball by
+    8.7 mm, so retries bounded by the first touch's pose kept the tips on the robot's
+    fingers until the person gave up (26 s, no release). Bounded by where the palm feels
+    the ball now, the tips go below the fingers and the person takes it."""
+    from handover_sim.experiment.plan import resolve_job
+    from handover_sim.trial.loop import Trial
+    from handover_sim.trial.spec import TrialSettings, TrialSpec
+
+    spec = TrialSpec(trial_id="X04/sphere_40/oracle", experiment="test", participant="X04", population="pilot",
+                     object=str(SHAPES / "sphere_40.toml"), method="oracle", session_order=0, plan_index=0,
+                     seed=2180247451665723552, settings=TrialSettings(max_duration_s=45.0))
+    trial = Trial(resolve_job(spec))
+    lowered = [0.0]
+
+    def watch() -> None:  # how far below the aim (the first touch's pose) the ball is felt
+        aim = trial.agent.aim
+        if aim.felt_pos is not None:
+            lowered[0] = max(lowered[0], float(aim.pos[2] - aim.felt_pos[2]))
+
+    result = trial.run(tick=watch)
+    assert result.outcome == "success", (result.outcome, result.reason)
+    assert lowered[0] > 0.005  # the robot had moved the ball well below where it was first touched

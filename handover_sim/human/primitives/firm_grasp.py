@@ -98,16 +98,13 @@ class FirmGrasp(Primitive):
             if sense.touching_other and not (sense.thumb_n > thr and sense.finger_n > thr):
                 # The pads closed on something that is not the object (the robot's
                 # fingers above the receiver's part): open and grasp a step lower, not below
-                # the band's lowest grasp centre. A pinch's floor is its band's lower end
-                # or, on a band too short for the tips, the top one (lowering never raises
-                # it into the robot's fingers). The whole hand keeps the band's lower
-                # limit even where that lies above the top one, which lifts its retry on
-                # the Rubik's cube (0.75 mm) and the bun (4.75 mm, onto the equator); the
-                # pinch's rule there would move 15 paper trials (docs/human.md §3).
-                lo, hi = v.band()
-                floor = lo if v.obj.grasp == "whole" else min(lo, hi)
+                # the band's lowest grasp centre on the object where the hand feels it now
+                # (the robot's reach may have moved it since the touch; docs/human.md §3):
+                # the band's lower end or, on a band too short for the pads, its top one
+                # (lowering never raises the grasp into the robot's fingers).
+                felt = v.aim.pos if v.aim.felt_pos is None else v.aim.felt_pos
                 goal = state.base.copy()
-                goal[2] = max(goal[2] - 0.5 * c.grope_step_m, v.aim.pos[2] + floor)
+                goal[2] = max(goal[2] - 0.5 * c.grope_step_m, felt[2] + min(v.band()))
                 return Command(press=state, target=target, pads=-c.open_force_n, wide_open=True, goal=goal,
                                phase=Phase.CENTRE)
             if sense.thumb_n > thr and sense.finger_n > thr:
