@@ -100,6 +100,17 @@ def _table(objects) -> str:
     return "\n".join(lines)
 
 
+def _grasp_words(obj) -> str:
+    """How people take the object: the whole hand, or a fingertip pinch on a short band."""
+    from handover_sim.human.hand_model import WHOLE_HALF_HEIGHT_M, grasp_kind
+
+    lo, hi = obj.human_grasp.z_min_m, obj.human_grasp.z_max_m
+    band = f"receiver band {1000 * (hi - lo):.1f} mm"
+    if grasp_kind(lo, hi) == "pinch":
+        return f"taken with a fingertip pinch ({band} < {1000 * WHOLE_HALF_HEIGHT_M:g} mm, docs/human.md §1)"
+    return f"taken with the whole hand ({band})"
+
+
 def _check(names: list[str], catalog=None, *, receivers: bool = True) -> int:
     from handover_sim.objects import get_object
     from handover_sim.objects.hold_check import HoldCheckResult, run_hold_checks
@@ -139,6 +150,6 @@ def _check(names: list[str], catalog=None, *, receivers: bool = True) -> int:
         check = cached_receiver_check(obj, progress=True)
         verdict = "ok" if check.taken == len(check.trials) else ("WARN" if check.passed else "REFUSED")
         refused += not check.passed
-        print(f"{obj.name:<22} {verdict}: {check.summary()}", flush=True)
+        print(f"{obj.name:<22} {verdict}: {check.summary()}; {_grasp_words(obj)}", flush=True)
     print(f"{refused} refused by the receiver check")
     return 1 if failed or refused else 0

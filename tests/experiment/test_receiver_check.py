@@ -69,6 +69,7 @@ def test_an_object_no_receiver_can_take_is_refused_with_figures_then_cached(cach
     line = next(l for l in out.splitlines() if l.startswith("wide_stand") and "receivers" in l)
     assert f"REFUSED: 0 of {RECEIVERS} firm-grasping receivers took it from the oracle release" in line
     assert line.count("the firm-grasp label never held") == RECEIVERS
+    assert line.endswith("; taken with the whole hand (receiver band 40.0 mm)")  # how people would take it
     assert "1 refused by the receiver check" in out
     # Cached by content: the second check runs no trial and says the same.
     monkeypatch.setattr(receiver_check, "receiver_check", lambda *a, **k: pytest.fail("not cached"))

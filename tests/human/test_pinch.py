@@ -150,3 +150,11 @@ def test_a_pinch_retry_aims_at_the_object_where_it_is_felt_now():
     result = trial.run(tick=watch)
     assert result.outcome == "success", (result.outcome, result.reason)
     assert lowered[0] > 0.005  # the robot had moved the ball well below where it was first touched
+
+
+def test_objects_check_says_how_people_take_an_object():
+    from handover_sim.commands.objects import _grasp_words
+
+    assert _grasp_words(get_object(str(SHAPES / "can_72x35.toml"))) == (
+        "taken with a fingertip pinch (receiver band 16.0 mm < 19.5 mm, docs/human.md §1)")
+    assert _grasp_words(get_object("rubiks_cube")) == "taken with the whole hand (receiver band 28.5 mm)"
