@@ -99,9 +99,6 @@ class AgentView(Protocol):
         """The library's `handover_sim.human.behaviours.AgentConstants` (not imported:
         behaviours.py reads the registry, which imports this module)."""
     @property
-    def obj(self) -> Any:
-        """The `handover_sim.human.plan.ObjectFacts` the person was told (its ``grasp``)."""
-    @property
     def profile(self) -> Any: ...
     @property
     def rng(self) -> np.random.Generator: ...
