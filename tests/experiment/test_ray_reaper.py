@@ -40,6 +40,18 @@ def _alive(pid: int) -> bool:
     return rest is not None and rest[0] != b"Z"
 
 
+def _ray_named(name: str, seconds: int, **popen) -> subprocess.Popen:
+    """A `sleep` whose command line reads ``ray::NAME`` (as Ray's processes' do), returned
+    once it does: until bash has exec'd, /proc shows ``bash -c …`` (on a loaded machine
+    for a while), which the reaper rightly ignores."""
+    process = subprocess.Popen(["bash", "-c", f"exec -a ray::{name} sleep {seconds}"], **popen)
+    deadline = time.monotonic() + 10.0
+    while not reaper_module._is_ray(process.pid):
+        assert time.monotonic() < deadline and process.poll() is None, "the stand-in never became ray::-named"
+        time.sleep(0.01)
+    return process
+
+
 def _cmdline(pid: int) -> bytes:
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes()
@@ -85,7 +97,7 @@ def test_a_killed_driver_s_ray_processes_are_stopped_and_nothing_else():
 
 def test_the_reaper_ends_with_its_input_and_stops_only_its_driver_s_descendants():
     driver = subprocess.Popen(["sleep", "60"])  # a driver with no Ray under it
-    bystander = subprocess.Popen(["bash", "-c", "exec -a ray::Bystander sleep 60"], start_new_session=True)
+    bystander = _ray_named("Bystander", 60, start_new_session=True)
     reaper = subprocess.Popen([sys.executable, "-I", str(REAPER), str(driver.pid)], stdin=subprocess.PIPE)
     try:
         time.sleep(reaper_module.SCAN_S + 0.5)
@@ -99,7 +111,7 @@ def test_the_reaper_ends_with_its_input_and_stops_only_its_driver_s_descendants(
 
 
 def test_reap_skips_a_reused_pid():
-    sleeper = subprocess.Popen(["bash", "-c", "exec -a ray::Sleeper sleep 60"])
+    sleeper = _ray_named("Sleeper", 60)
     try:
         table = reaper_module._processes()
         start = table[sleeper.pid][1]
