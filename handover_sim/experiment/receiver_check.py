@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field, replace
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -27,7 +27,10 @@ from handover_sim import paths
 from handover_sim.errors import HandoverSimError
 from handover_sim.objects.spec import ObjectSpec
 
-__all__ = ["ReceiverCheckResult", "receiver_check", "cached_receiver_check"]
+if TYPE_CHECKING:
+    from handover_sim.trial.job import TrialJob
+
+__all__ = ["ReceiverCheckResult", "receiver_check", "receiver_jobs", "cached_receiver_check"]
 
 #: Seed of the receivers' draw and of their trials: fixed, and not a seed any experiment
 #: or population file uses (study 1205, pilot draws, sensitivity cohorts 101–105).
@@ -99,31 +102,39 @@ def receivers() -> dict:
     return draw_participants(load_population(), count=RECEIVERS, prefix="R", seed=RECEIVER_SEED)
 
 
-def receiver_check(obj: ObjectSpec, *, progress: bool = False) -> ReceiverCheckResult:
-    """Run the oracle with each receiver grasping firmly; see the module doc."""
+def receiver_jobs(obj: ObjectSpec) -> list[tuple[str, "TrialJob"]]:
+    """The check's trials of ``obj``: (receiver id, its oracle `TrialJob`), one per receiver."""
     from handover_sim.experiment.protocol import TrialSettings, TrialSpec
     from handover_sim.human.behaviours import load_behaviours
     from handover_sim.policy.loading import load_policy_config
     from handover_sim.trial.job import TrialJob
-    from handover_sim.trial.run import run_trial
 
     library = load_behaviours()
     policy_class, policy_config = load_policy_config("oracle")
     people = receivers()
     seeds = np.random.SeedSequence(RECEIVER_SEED).generate_state(len(people), dtype=np.uint32)
-    trials = []
-    items = list(people.items())
-    if progress:
-        from tqdm import tqdm
-
-        items = tqdm(items, desc=f"receivers {obj.name}", unit="trial", leave=False)
-    for (pid, profile), seed in zip(items, seeds):
+    jobs = []
+    for (pid, profile), seed in zip(people.items(), seeds):
         spec = TrialSpec(trial_id=f"{pid}/{obj.name}/oracle", experiment="receiver_check", participant=pid,
                          population="population_model", object=obj.name, method="oracle",
                          session_order=0, plan_index=0, seed=int(seed), behaviour="firm_grasp",
                          settings=TrialSettings(max_duration_s=CHECK_DURATION_S), diagnostic=True)
-        job = TrialJob(spec=spec, object=obj, participant=profile, behaviours=library,
-                       policy_class=policy_class, policy_config=policy_config)
+        jobs.append((pid, TrialJob(spec=spec, object=obj, participant=profile, behaviours=library,
+                                   policy_class=policy_class, policy_config=policy_config)))
+    return jobs
+
+
+def receiver_check(obj: ObjectSpec, *, progress: bool = False) -> ReceiverCheckResult:
+    """Run the oracle with each receiver grasping firmly; see the module doc."""
+    from handover_sim.trial.run import run_trial
+
+    trials = []
+    items = receiver_jobs(obj)
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(items, desc=f"receivers {obj.name}", unit="trial", leave=False)
+    for pid, job in items:
         try:
             result = run_trial(job)
         except HandoverSimError as err:

@@ -36,7 +36,7 @@ TCP_HEIGHT_FRACTION = 0.7
 #: Half height of the gripper pads' band around the TCP (m): the Franka pads are 17 mm
 #: tall (assets/fr3.xml, `left_pad` half size 0.0085 m).
 PAD_HALF_HEIGHT_M = 0.0085
-#: Half height of the person's pad stack (m), `handover_sim.human.aim.PAD_HALF_HEIGHT_M`
+#: Half height of the person's pad stack (m), `handover_sim.human.hand_model.WHOLE_HALF_HEIGHT_M`
 #: (objects sit below human in the layers; tests/objects/test_families.py keeps them equal).
 HAND_PAD_HALF_HEIGHT_M = 0.0195
 #: Gap between the top of the receiver's band and the bottom of the pad band (m).

@@ -95,23 +95,12 @@ def test_a_firm_grasping_receiver_pinches_the_short_can_and_takes_it():
     7.2 × 3.5 cm can (band 16 mm, too short for the whole hand: 0 of 4 receivers took it
     before the pinch). The label turns firm on thumb and index alone, the curled middle
     finger never touches, and the object stays in the person's hand after the release."""
-    from handover_sim.experiment.protocol import TrialSettings, TrialSpec
-    from handover_sim.experiment.receiver_check import CHECK_DURATION_S, RECEIVER_SEED, receivers
-    from handover_sim.human.behaviours import load_behaviours
-    from handover_sim.policy.loading import load_policy_config
-    from handover_sim.trial.job import TrialJob
+    from handover_sim.experiment.receiver_check import receiver_jobs
     from handover_sim.trial.loop import Trial
 
     obj = get_object(str(SHAPES / "can_72x35.toml"))
-    pid, profile = next(iter(receivers().items()))
-    seed = int(np.random.SeedSequence(RECEIVER_SEED).generate_state(1, dtype=np.uint32)[0])
-    policy_class, policy_config = load_policy_config("oracle")
-    spec = TrialSpec(trial_id=f"{pid}/{obj.name}/oracle", experiment="test", participant=pid,
-                     population="population_model", object=obj.name, method="oracle", session_order=0,
-                     plan_index=0, seed=seed, behaviour="firm_grasp",
-                     settings=TrialSettings(max_duration_s=CHECK_DURATION_S), diagnostic=True)
-    trial = Trial(TrialJob(spec=spec, object=obj, participant=profile, behaviours=load_behaviours(),
-                           policy_class=policy_class, policy_config=policy_config))
+    _, job = receiver_jobs(obj)[0]
+    trial = Trial(job)
     trial.start()
     middle_n, firm_at = [], None
     while (point := trial.advance()) is not None:
